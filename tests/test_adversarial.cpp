@@ -23,7 +23,6 @@
 #include "quadftc/rotor_output.hpp"
 #include "quadftc/sim/closed_loop.hpp"
 #include "quadftc/sim/controllers.hpp"
-#include "reliability_loop.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -39,8 +38,8 @@ constexpr S kEventTime = S(3);   // when the adversarial event starts
 constexpr S kDuration = S(9);    // >= 5 s after every event for the recovery check
 constexpr S kGyroRange = S(2000) * quadftc::Constants<S>::pi() / S(180);  // MPU-9250 FS_SEL = 3
 
-quadftc::sim::SimConfig<S> config() {
-  auto sc = quadftc::sim::make_scenario<S>(quadftc::sim::ScenarioId::exp1, kFaultTime, kDuration);
+quadftc::sim::SimConfig<S> config(S duration_s = kDuration) {
+  auto sc = quadftc::sim::make_scenario<S>(quadftc::sim::ScenarioId::exp1, kFaultTime, duration_s);
   return quadftc::sim::default_config<S>(sc, 7u);
 }
 
@@ -66,7 +65,8 @@ struct Dropout {
   }
 };
 
-/// The gyro clips at +-2000 deg/s, as the MPU-9250 does at its widest range.
+/// The gyro clips at +-2000 deg/s, as the MPU-9250 does at its widest range (the IMU model
+/// does this itself when told the range; this hook clips for a loop that is not told it).
 struct GyroClip {
   void operator()(ImuMeasurement<S>& m, S /*t*/) const noexcept {
     for (int i = 0; i < 3; ++i) m.gyro_rad_s(i) = quadftc::clamp(m.gyro_rad_s(i), -kGyroRange, kGyroRange);
@@ -113,7 +113,7 @@ template <typename Law>
 class Adversarial : public ::testing::Test {
  protected:
   using Controller = decltype(Law::make());
-  using Loop = quadftc::test::ReliabilityLoop<S, Controller>;
+  using Loop = quadftc::sim::ClosedLoop<S, Controller>;
 
   /// Whether this law holds the 2 deg band after the rotor-1 fault at all (the nominal law
   /// does not: without adaptation or integral action it keeps a tilt offset, see the
@@ -168,24 +168,69 @@ TYPED_TEST(Adversarial, NanImuSamplesFor10To100MsAreRejectedAndDoNotPoison) {
 }
 
 TYPED_TEST(Adversarial, GyroSaturatedAtTwoThousandDegPerSecond) {
-  // Roll-rate kicks beyond the range (2,300 and 3,400 deg/s): the vehicle tumbles through
-  // several turns while the gyro reads a clipped rate, so "diverged" (tilt above 60 deg
-  // at some instant) is expected; the checks are finiteness, limits and the end state.
-  for (const S rate : {S(40), S(60)}) {
-    typename TestFixture::Loop loop(config(), TypeParam::make());
-    loop.run_until(kEventTime, GyroClip{});
-    loop.kick_body_rate(Vec3<S>(rate, S(0), S(0)));
-    loop.run_until(kDuration, GyroClip{});
-    SCOPED_TRACE(std::string(TypeParam::name) + ": kick " + std::to_string(rate) + " rad/s");
-    EXPECT_FALSE(loop.ever_non_finite());
-    EXPECT_FALSE(loop.ever_out_of_limits());
-    EXPECT_TRUE(std::abs(static_cast<double>(loop.filter().attitude().norm()) - 1.0) <= 1e-5);
+  // Roll-rate kicks beyond the range (2,300, 3,400 and 4,600 deg/s). The IMU model clips at
+  // 2000 deg/s (sim/imu.hpp); the loop, told the range, flags gyro_saturated and rebuilds
+  // the rotation the clip hid from the torque it applied (gyro_clip.hpp). The vehicle
+  // tumbles (tilt above 60 deg, "diverged" in the metrics' sense), so the check is the end:
+  // back in the 2 deg band for the last 5 s of a 12 s window, estimate within 3 deg of the
+  // truth. The nominal law and PID allocate with the healthy B while rotor 1 is at 0.8, so
+  // their torque model (and the rebuilt rotation) is off: PID is held to the band for the
+  // 40 and 60 rad/s kicks only, the nominal law (no band under the fault, see above) to its
+  // undisturbed final tilt. Measured values: docs/reliability.md.
+  constexpr S kWindow = S(12);
+  constexpr S kBandFrom = kEventTime + kWindow - S(5);
+  const bool adaptive = std::string(TypeParam::name) == "adaptive";
+  const bool nominal = std::string(TypeParam::name) == "nominal";
+  S ref = S(0);
+  if (nominal) {
+    typename TestFixture::Loop loop(config(kEventTime + kWindow), TypeParam::make());
+    loop.run_until(kEventTime + kWindow);
+    ref = loop.last_tilt_deg();
+  }
+  for (const S rate : {S(40), S(60), S(80)}) {
+    typename TestFixture::Loop loop(config(kEventTime + kWindow), TypeParam::make());
+    loop.run_until(kEventTime);
+    loop.disturb_body_rate(Vec3<S>(rate, S(0), S(0)));
+    S last_outside_s = kEventTime;
+    while (loop.time_s() < kEventTime + kWindow - S(5e-4)) {
+      (void)loop.step();
+      if (loop.last_tilt_deg() > S(2)) last_outside_s = loop.time_s();
+    }
     const quadftc::Quat<S> truth = loop.plant().state().attitude;
     const S est_err = quadftc::Constants<S>::rad_to_deg() * truth.angularDistance(loop.filter().attitude());
-    std::printf("%s kick %.0f rad/s: final tilt %.2f deg, estimate error %.1f deg, diverged %d\n", TypeParam::name,
-                static_cast<double>(rate), static_cast<double>(loop.last_tilt_deg()), static_cast<double>(est_err),
-                int(loop.metrics().diverged()));
+    SCOPED_TRACE(std::string(TypeParam::name) + ": kick " + std::to_string(rate) + " rad/s");
+    std::printf("%s kick %.0f rad/s: back in the 2 deg band from %.2f s after the kick, final tilt %.2f deg, "
+                "estimate error %.2f deg\n",
+                TypeParam::name, static_cast<double>(rate), static_cast<double>(last_outside_s - kEventTime),
+                static_cast<double>(loop.last_tilt_deg()), static_cast<double>(est_err));
+    EXPECT_FALSE(loop.ever_non_finite());
+    EXPECT_FALSE(loop.ever_out_of_limits());
+    EXPECT_TRUE(quadftc::has(loop.status(), Status::gyro_saturated));
+    EXPECT_NEAR(static_cast<double>(loop.filter().attitude().norm()), 1.0, 1e-5);
+    if (adaptive || (!nominal && rate <= S(60))) {
+      EXPECT_LE(last_outside_s, kBandFrom);
+      EXPECT_LT(est_err, S(3));
+    } else if (nominal && rate <= S(60)) {
+      EXPECT_NEAR(static_cast<double>(loop.last_tilt_deg()), static_cast<double>(ref), 1.0);
+    }
   }
+}
+
+TEST(AdversarialAblation, WithoutTheRangeTheClippedTumbleLosesTheAttitude) {
+  // The same 60 rad/s kick with the loop not told the range (the sensor still clips): the
+  // estimate falls behind by the hidden rotation and never gets it back, which is what
+  // the test above would see without gyro_clip.hpp.
+  auto cfg = config(kEventTime + S(12));
+  cfg.imu.gyro_range_rad_s = S(0);
+  quadftc::sim::ClosedLoop<S, decltype(Adaptive::make())> loop(cfg, Adaptive::make());
+  loop.run_until(kEventTime, GyroClip{});
+  loop.disturb_body_rate(Vec3<S>(S(60), S(0), S(0)));
+  loop.run_until(kEventTime + S(12), GyroClip{});
+  const S est_err =
+      quadftc::Constants<S>::rad_to_deg() * loop.plant().state().attitude.angularDistance(loop.filter().attitude());
+  EXPECT_FALSE(quadftc::has(loop.status(), Status::gyro_saturated));
+  EXPECT_FALSE(loop.ever_non_finite());
+  EXPECT_GT(est_err, S(90));
 }
 
 TYPED_TEST(Adversarial, RotorStuckAtItsCurrentSpeedThenReleased) {
@@ -195,8 +240,8 @@ TYPED_TEST(Adversarial, RotorStuckAtItsCurrentSpeedThenReleased) {
       typename TestFixture::Loop loop(config(), TypeParam::make());
       // A tilt disturbance first, so the rotors are not at hover when one sticks.
       loop.run_until(kEventTime);
-      loop.kick_body_rate(Vec3<S>(S(3), S(-2), S(1)));
-      loop.run_until(kDuration, quadftc::test::NoImuHook{}, StuckRotor{rotor, kEventTime + S(0.02), len});
+      loop.disturb_body_rate(Vec3<S>(S(3), S(-2), S(1)));
+      loop.run_until(kDuration, quadftc::sim::NoImuHook{}, StuckRotor{rotor, kEventTime + S(0.02), len});
       this->expect_healthy_end(loop, "rotor " + std::to_string(rotor + 1) + " stuck " + std::to_string(len) + " s",
                                ref);
     }

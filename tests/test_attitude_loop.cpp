@@ -270,6 +270,43 @@ TYPED_TEST(AttitudeLoopTest, StatusFromEveryStageAndFiniteOutput) {
   EXPECT_EQ(loop.controller().theta_rho_hat(), Vec4<S>::Zero());
 }
 
+TYPED_TEST(AttitudeLoopTest, ClippedGyroIsFlaggedAndItsMissedRotationAddedBack) {
+  using S = TypeParam;
+  const S range = S(2000) * Constants<S>::deg_to_rad();
+  const Setpoint<S> sp{Quat<S>::Identity(), S(0)};
+  const Vec3<S> level(S(0), S(0), -this->tb.vehicle.gravity_mps2);
+  auto aware = AttitudeLoop<S, NominalBackstepping<S>>(this->tb.nominal(), quadftc::allocator_params(this->tb.vehicle),
+                                                       this->tb.output, {}, range);
+  auto unaware = this->tb.loop(this->tb.nominal());
+  const ImuSample<S> clipped{Vec3<S>(range, S(0), S(0)), level, Vec3<S>::Zero(), false};
+  const ImuSample<S> in_range{Vec3<S>(S(30), S(0), S(0)), level, Vec3<S>::Zero(), false};
+  for (int k = 0; k < 50; ++k) {
+    EXPECT_TRUE(quadftc::has(aware.step(clipped, sp, S(1e-3)).status, Status::gyro_saturated));
+    EXPECT_FALSE(quadftc::has(unaware.step(clipped, sp, S(1e-3)).status, Status::gyro_saturated));
+  }
+  EXPECT_EQ(aware.gyro_clip().clipped(), 1u);
+  // Both filters integrated the same clipped samples; on the first in-range sample the aware
+  // loop first turns its estimate by the missed rotation, about body x (the only axis that
+  // clipped; its size depends on the law's torque, checked in test_gyro_clip.cpp).
+  const Quat<S> before = aware.filter().attitude();
+  const StepResult<S> r = aware.step(in_range, sp, S(1e-3));
+  (void)unaware.step(in_range, sp, S(1e-3));
+  EXPECT_FALSE(quadftc::has(r.status, Status::gyro_saturated));
+  EXPECT_EQ(aware.gyro_clip().clipped(), 0u);
+  const Quat<S> turn = unaware.filter().attitude().conjugate() * aware.filter().attitude();
+  const Eigen::AngleAxis<S> aa(turn);
+  EXPECT_GT(aa.angle(), S(0.01));
+  EXPECT_GT(std::abs(aa.axis().x()), S(0.99));
+  EXPECT_GT(before.angularDistance(aware.filter().attitude()), S(0.01));
+  // step_state() has no gyro sample: it never flags and never accumulates; reset() clears.
+  const VehicleState<S> fast{Quat<S>::Identity(), Vec3<S>(range, S(0), S(0)), S(0), S(0)};
+  EXPECT_FALSE(quadftc::has(aware.step_state(fast, sp, S(1e-3)).status, Status::gyro_saturated));
+  EXPECT_EQ(aware.gyro_clip().clipped(), 0u);
+  (void)aware.step(clipped, sp, S(1e-3));
+  EXPECT_EQ(aware.reset(), Status::ok);
+  EXPECT_EQ(aware.gyro_clip().clipped(), 0u);
+}
+
 TYPED_TEST(AttitudeLoopTest, NoHeapInAnyStep) {
   using S = TypeParam;
   auto a = this->tb.loop(this->tb.adaptive());

@@ -23,7 +23,6 @@
 #include "quadftc/presets.hpp"
 #include "quadftc/sim/closed_loop.hpp"
 #include "quadftc/sim/controllers.hpp"
-#include "reliability_loop.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -221,7 +220,7 @@ struct AddBias {
 
 template <class Controller>
 Outcome fly(const Case& c, const Controller& controller) {
-  quadftc::test::ReliabilityLoop<S, Controller> loop(config_for(c), controller);
+  quadftc::sim::ClosedLoop<S, Controller> loop(config_for(c), controller);
   loop.run_until(kDuration, AddBias{c.residual_gyro_bias});
   Outcome o;
   o.recovered = loop.metrics().recovered();

@@ -13,6 +13,10 @@
 /// - The controller is a template parameter (NominalBackstepping, AdaptiveFtc, PidAttitude,
 ///   or any type with the same compute / effectiveness / adapt / theta_*_hat members): no
 ///   virtual dispatch.
+/// - A gyro clipped at its range (constructor argument gyro_range_rad_s) is flagged
+///   Status::gyro_saturated, and once the axis reads in range again the rotation the clip
+///   hid is rebuilt from the applied torque and added to the filter's estimate
+///   (gyro_clip.hpp; the torque is effectiveness() * Omega_bar, J^-1 comes from the law's g2).
 /// - Order inside a step (eqs. 28-30): the law uses B_hat(k) to allocate; adapt() then uses
 ///   z(k) and the applied Omega_bar(k) to produce theta_hat(k+1), i.e. B_hat for the next step.
 
@@ -21,6 +25,7 @@
 
 #include "quadftc/allocation.hpp"
 #include "quadftc/backstepping.hpp"
+#include "quadftc/gyro_clip.hpp"
 #include "quadftc/madgwick.hpp"
 #include "quadftc/rotor_output.hpp"
 #include "quadftc/status.hpp"
@@ -62,19 +67,25 @@ class AttitudeLoop {
   /// @param allocator rotor squared-speed limits and axis priority (allocation.hpp)
   /// @param output eq. (35) map and rotor speed limits (rotor_output.hpp)
   /// @param filter Madgwick settings; the filter starts at the identity (see filter())
+  /// @param gyro_range_rad_s full-scale range of the gyro (MPU-9250 at FS_SEL = 3: 2000 deg/s
+  ///        = 34.9 rad/s); 0 (default), negative or non-finite: unknown, clipping not handled
   AttitudeLoop(const Controller& controller, const AllocatorParams<Scalar>& allocator,
-               const RotorOutput<Scalar>& output, const MadgwickParams<Scalar>& filter = {}) noexcept
-      : filter_(filter), controller_(controller), allocator_(allocator), output_(output) {}
+               const RotorOutput<Scalar>& output, const MadgwickParams<Scalar>& filter = {},
+               Scalar gyro_range_rad_s = Scalar(0)) noexcept
+      : filter_(filter), controller_(controller), allocator_(allocator), output_(output), clip_(gyro_range_rad_s) {}
 
   /// The full step: filter update, then law, allocation, adaptation and rotor output with
   /// the filter's attitude (always unit) and the gyro sample as body rate. p_z, v_z are used
-  /// in altitude mode only.
+  /// in altitude mode only. With a gyro range set, a clipped sample raises gyro_saturated and
+  /// the first in-range sample after it first turns the estimate by the missed rotation.
   [[nodiscard]] StepResult<Scalar> step(const ImuSample<Scalar>& imu, const Setpoint<Scalar>& setpoint, Scalar dt_s,
                                         Scalar position_z_m = Scalar(0), Scalar velocity_z_mps = Scalar(0)) noexcept {
-    const Status filter_status = imu.has_mag ? filter_.update_marg(imu.gyro_rad_s, imu.accel_mps2, imu.mag, dt_s)
-                                             : filter_.update_imu(imu.gyro_rad_s, imu.accel_mps2, dt_s);
+    Status filter_status = filter_.rotate_body(clip_.take_missed_rotation(imu.gyro_rad_s));
+    if (clip_.clipped() != 0u) filter_status |= Status::gyro_saturated;
+    filter_status |= imu.has_mag ? filter_.update_marg(imu.gyro_rad_s, imu.accel_mps2, imu.mag, dt_s)
+                                 : filter_.update_imu(imu.gyro_rad_s, imu.accel_mps2, dt_s);
     const VehicleState<Scalar> state{filter_.attitude(), imu.gyro_rad_s, position_z_m, velocity_z_mps};
-    StepResult<Scalar> r = run(state, setpoint, dt_s);
+    StepResult<Scalar> r = run(state, setpoint, dt_s, true);
     r.status |= filter_status;
     return r;
   }
@@ -90,13 +101,14 @@ class AttitudeLoop {
         detail::sanitize_attitude<Scalar>(setpoint.attitude, Quat<Scalar>::Identity(), Status::bad_setpoint, ignored);
     VehicleState<Scalar> checked = state;
     checked.attitude = detail::sanitize_attitude<Scalar>(state.attitude, q_d, Status::bad_state, ignored);
-    return run(checked, setpoint, dt_s);
+    return run(checked, setpoint, dt_s, false);
   }
 
   /// Filter back to q (identity by default) and the controller's memory (estimates,
   /// integrator, hysteresis sign) cleared. bad_state when q was unusable (identity used).
   [[nodiscard]] Status reset(const Quat<Scalar>& q = Quat<Scalar>::Identity()) noexcept {
     controller_.reset();
+    clip_.reset();
     return filter_.reset(q);
   }
 
@@ -109,14 +121,23 @@ class AttitudeLoop {
   [[nodiscard]] const Madgwick<Scalar>& filter() const noexcept { return filter_; }
   [[nodiscard]] const Allocator<Scalar>& allocator() const noexcept { return allocator_; }
   [[nodiscard]] const RotorOutput<Scalar>& rotor_output() const noexcept { return output_; }
+  [[nodiscard]] const GyroClipCompensator<Scalar>& gyro_clip() const noexcept { return clip_; }
 
  private:
-  // law -> allocation with controller.effectiveness() -> adaptation -> rotor output.
+  // law -> allocation with controller.effectiveness() -> adaptation -> rotor output. With
+  // track_clip and a clipped gyro axis, the torque this step applies, B_hat(k) Omega_bar(k),
+  // feeds the missed-rotation sum (gyro_clip.hpp).
   [[nodiscard]] StepResult<Scalar> run(const VehicleState<Scalar>& state, const Setpoint<Scalar>& setpoint,
-                                       Scalar dt_s) noexcept {
+                                       Scalar dt_s, bool track_clip) noexcept {
     StepResult<Scalar> r;
     const LawOutput<Scalar> law = controller_.compute(state, setpoint);
     const Allocation<Scalar> a = allocator_.allocate(controller_.effectiveness(), law.wrench);
+    if (track_clip && clip_.clipped() != 0u) {
+      const Vec3<Scalar> torque = (controller_.effectiveness() * a.omega_sq).template tail<3>();
+      const Scalar range = clip_.range_rad_s();
+      const Vec3<Scalar> rate = state.body_rate_rad_s.cwiseMax(-range).cwiseMin(range);
+      clip_.accumulate(state.body_rate_rad_s, angular_acceleration<Scalar>(law.g2.template tail<3>(), torque, rate), dt_s);
+    }
     const Status adapt_status = controller_.adapt(law, a, dt_s);
     const RotorCommands<Scalar, 4> cmd = output_.template command<4>(a.omega_sq);
     r.omega_sq = a.omega_sq;
@@ -136,6 +157,7 @@ class AttitudeLoop {
   Controller controller_;
   Allocator<Scalar> allocator_;
   RotorOutput<Scalar> output_;
+  GyroClipCompensator<Scalar> clip_;
 };
 
 }  // namespace quadftc

@@ -112,9 +112,27 @@ class Madgwick {
     return Status::ok;
   }
 
+  /// Turn the estimate by a rotation vector given in the body frame [rad]:
+  /// q <- q (x) exp(rotation / 2). Used to add back the rotation a clipped gyro missed
+  /// (GyroClipCompensator). A zero vector does nothing; a non-finite one is refused with
+  /// Status::bad_state and the state kept.
+  [[nodiscard]] Status rotate_body(const Vec3<Scalar>& rotation_rad) noexcept {
+    const Scalar angle_sq = rotation_rad.squaredNorm();
+    if (angle_sq == Scalar(0)) return Status::ok;
+    if (!(angle_sq <= std::numeric_limits<Scalar>::max())) return Status::bad_state;
+    const Scalar angle = std::sqrt(angle_sq);
+    const Scalar half = Scalar(0.5) * angle;
+    const Scalar k = std::sin(half) / angle;
+    const Quat<Scalar> turn(std::cos(half), k * rotation_rad.x(), k * rotation_rad.y(), k * rotation_rad.z());
+    q_ = q_ * turn;
+    q_.normalize();
+    return Status::ok;
+  }
+
   /// 6-axis update from gyro [rad/s] and accelerometer over dt [s] (report §3.3, IMU).
   /// A bad accel skips the correction (Status::accel_rejected, gyro-only step); a
-  /// non-finite gyro (gyro_rejected) or a bad dt (bad_dt) holds the state.
+  /// non-finite gyro (gyro_rejected) or a bad dt (bad_dt) holds the state. A clipped gyro
+  /// is integrated as read: see gyro_clip.hpp for the rotation it misses.
   [[nodiscard]] Status update_imu(const Vec3<Scalar>& gyro_rad_s, const Vec3<Scalar>& accel, Scalar dt_s) noexcept {
     return update<false>(gyro_rad_s, accel, accel, dt_s);
   }

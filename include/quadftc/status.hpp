@@ -18,6 +18,7 @@ enum class Status : std::uint32_t {
   accel_rejected = 1u << 0,  ///< accelerometer zero, tiny or non-finite: its correction skipped
   mag_rejected = 1u << 1,    ///< magnetometer zero, tiny, non-finite or parallel to gravity
   gyro_rejected = 1u << 2,   ///< non-finite gyro sample: the filter state was held
+  gyro_saturated = 1u << 18,  ///< a gyro axis at (>= 98 % of) its range: reading clipped (gyro_clip.hpp, AttitudeLoop)
   bad_dt = 1u << 3,          ///< dt <= 0, non-finite, or above the step's stated maximum
   // Control laws (backstepping.hpp, adaptive_ftc.hpp, pid.hpp)
   bad_state = 1u << 4,     ///< non-finite or non-unit state: normalised or replaced by a safe value

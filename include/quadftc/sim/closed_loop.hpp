@@ -11,7 +11,14 @@
 /// vehicle is held there before release), not from the true quaternion. The same block
 /// of at-rest samples calibrates the gyro: its mean is subtracted from every later sample.
 /// The metrics use the true attitude (metrics.hpp).
+///
+/// For fault injection (the reliability tests and campaigns) step() takes two hooks: one may
+/// change the IMU sample before the loop sees it (dropouts, residual bias), one the squared
+/// speeds before the plant gets them (a stuck rotor); disturb_body_rate() kicks the vehicle.
+/// The loop records whether any value of any stage was ever non-finite or any command left
+/// the rotor limits.
 
+#include <cmath>
 #include <cstdint>
 
 #include "quadftc/allocation.hpp"
@@ -89,6 +96,17 @@ struct StepRecord {
   std::uint32_t status = 0u;        ///< OR of every stage's quadftc::Status bits
 };
 
+/// Hook that leaves the IMU sample alone: hook(ImuMeasurement&, t_s).
+struct NoImuHook {
+  template <typename Scalar>
+  void operator()(ImuMeasurement<Scalar>& /*m*/, Scalar /*t_s*/) const noexcept {}
+};
+/// Hook that leaves the applied squared speeds alone: hook(Vec4& omega_sq, const Plant&, t_s).
+struct NoCommandHook {
+  template <typename Scalar, class PlantT>
+  void operator()(Vec4<Scalar>& /*omega_sq*/, const PlantT& /*plant*/, Scalar /*t_s*/) const noexcept {}
+};
+
 /// The closed loop. Controller models the Controller concept of docs/architecture.md.
 /// Invariant: allocation-free; step() is noexcept and deterministic for a given seed.
 template <typename Scalar, class Controller>
@@ -100,7 +118,8 @@ class ClosedLoop {
                config.scenario.faults),
         imu_(config.imu, config.seed),
         loop_(controller, allocator_params<Scalar>(config.vehicle, config.priority),
-              RotorOutput<Scalar>(presets::paper_pwm<Scalar>(), config.vehicle), config.filter),
+              RotorOutput<Scalar>(presets::paper_pwm<Scalar>(), config.vehicle), config.filter,
+              config.imu.gyro_range_rad_s),
         metrics_(config.scenario.fault_time_s),
         estimate_metrics_(config.scenario.fault_time_s) {
     RigidBodyState<Scalar> x0;
@@ -138,14 +157,24 @@ class ClosedLoop {
 
   /// One control period: sample the IMU, run the library's AttitudeLoop (filter, law,
   /// allocation, adaptation, rotor output) on it, hold its command on the plant for dt.
-  [[nodiscard]] StepRecord<Scalar> step() noexcept {
+  [[nodiscard]] StepRecord<Scalar> step() noexcept { return step(NoImuHook{}, NoCommandHook{}); }
+
+  /// The same step with fault-injection hooks: imu_hook(ImuMeasurement& m, t) sees the raw
+  /// sample before the loop, command_hook(Vec4& omega_sq, const Plant& plant, t) the squared
+  /// speeds before the plant.
+  template <class ImuHook, class CommandHook>
+  [[nodiscard]] StepRecord<Scalar> step(const ImuHook& imu_hook, const CommandHook& command_hook) noexcept {
     const Scalar dt = config_.control_dt_s;
+    const Scalar t = plant_.time_s();
     const RigidBodyState<Scalar>& x = plant_.state();
-    const ImuMeasurement<Scalar> m = imu_.sample(x.attitude, x.body_rate_rad_s, plant_.specific_force_body(), dt);
+    ImuMeasurement<Scalar> m = imu_.sample(x.attitude, x.body_rate_rad_s, plant_.specific_force_body(), dt);
+    imu_hook(m, t);
     const ImuSample<Scalar> sample{m.gyro_rad_s - gyro_offset_, m.accel_mps2, m.mag_ut, config_.use_mag};
     // Altitude mode is fed the true p_z, v_z: the library has no altitude estimator.
     const StepResult<Scalar> out = loop_.step(sample, setpoint_, dt, x.position_m.z(), x.velocity_mps.z());
-    Status status = out.status | plant_.command(out.omega_sq);
+    Vec4<Scalar> applied = out.omega_sq;
+    command_hook(applied, static_cast<const Plant<Scalar, 4>&>(plant_), t);
+    Status status = out.status | plant_.command(applied);
     plant_.step(dt);
 
     const RigidBodyState<Scalar>& y = plant_.state();
@@ -165,12 +194,45 @@ class ClosedLoop {
     r.saturated = out.saturated;
     r.status = bits(status);
     const bool finite = all_finite(y.position_m) && all_finite(y.velocity_mps) && all_finite(y.body_rate_rad_s);
+    const bool outputs_finite = all_finite(y.attitude) && all_finite(r.attitude_estimate) && all_finite(out.omega_sq) &&
+                                all_finite(out.speed) && all_finite(out.pulse_width_us) && all_finite(out.wrench) &&
+                                all_finite(out.attitude) && all_finite(out.theta_rho_hat) &&
+                                all_finite(out.theta_kappa_hat) && all_finite(loop_.controller().effectiveness());
+    const AllocatorParams<Scalar>& limits = loop_.allocator().params();
+    ever_non_finite_ = ever_non_finite_ || !finite || !outputs_finite;
+    ever_out_of_limits_ = ever_out_of_limits_ || !((out.omega_sq.array() >= limits.omega_sq_min).all() &&
+                                                   (out.omega_sq.array() <= limits.omega_sq_max).all());
+    status_ |= status;
+    if (all_finite(y.attitude)) last_tilt_deg_ = tilt_angle<Scalar>(y.attitude) * Constants<Scalar>::rad_to_deg();
     metrics_.add(r.t_s, y.attitude, out.saturated != 0u, finite);
     estimate_metrics_.add(r.t_s, r.attitude_estimate, out.saturated != 0u, true);
     for (int s = 0; s < 4; ++s) max_rotor_rpm_ = r.rotor_rpm(s) > max_rotor_rpm_ ? r.rotor_rpm(s) : max_rotor_rpm_;
     return r;
   }
 
+  /// Steps (with the hooks) until time t_end_s.
+  template <class ImuHook = NoImuHook, class CommandHook = NoCommandHook>
+  void run_until(Scalar t_end_s, const ImuHook& imu_hook = {}, const CommandHook& command_hook = {}) noexcept {
+    while (plant_.time_s() < t_end_s - config_.control_dt_s / Scalar(2)) (void)step(imu_hook, command_hook);
+  }
+
+  /// Disturbance: the true body rate jumps to omega [rad/s] (attitude, rotor speeds, time kept).
+  void disturb_body_rate(const Vec3<Scalar>& omega_rad_s) noexcept {
+    RigidBodyState<Scalar> x = plant_.state();
+    x.body_rate_rad_s = omega_rad_s;
+    plant_.reset(x, plant_.rotors().speed(), plant_.time_s());
+  }
+
+  /// Whether any plant state or loop output was non-finite at the end of any step so far.
+  [[nodiscard]] bool ever_non_finite() const noexcept { return ever_non_finite_; }
+  /// Whether any allocated squared speed left [omega_sq_min, omega_sq_max] in any step so far.
+  [[nodiscard]] bool ever_out_of_limits() const noexcept { return ever_out_of_limits_; }
+  /// OR of every step's Status bits so far.
+  [[nodiscard]] Status status() const noexcept { return status_; }
+  /// True tilt at the end of the last step with a finite attitude [deg].
+  [[nodiscard]] Scalar last_tilt_deg() const noexcept { return last_tilt_deg_; }
+  [[nodiscard]] const Madgwick<Scalar>& filter() const noexcept { return loop_.filter(); }
+  [[nodiscard]] const AttitudeLoop<Scalar, Controller>& loop() const noexcept { return loop_; }
   [[nodiscard]] const MetricsAccumulator<Scalar>& metrics() const noexcept { return metrics_; }
   /// The same metrics of the filter's estimate: what the controller regulates.
   [[nodiscard]] const MetricsAccumulator<Scalar>& estimate_metrics() const noexcept { return estimate_metrics_; }
@@ -195,7 +257,11 @@ class ClosedLoop {
   Vec3<Scalar> gyro_offset_ = Vec3<Scalar>::Zero();
   Status init_status_ = Status::ok;
   Scalar max_rotor_rpm_ = Scalar(0);
+  Scalar last_tilt_deg_ = Scalar(0);
+  Status status_ = Status::ok;
   long steps_ = 0;
+  bool ever_non_finite_ = false;
+  bool ever_out_of_limits_ = false;
 };
 
 }  // namespace quadftc::sim

@@ -4,7 +4,8 @@
 /// bias, sampled at the control rate from the true state.
 ///
 /// Conventions:
-/// - Everything in the body frame FRD. gyro [rad/s] = omega + bias + noise.
+/// - Everything in the body frame FRD. gyro [rad/s] = omega + bias + noise, each axis
+///   clipped to +-gyro_range_rad_s (the sensor's full scale) when that is > 0.
 /// - accel [m/s^2] = specific force (total non-gravitational force / m) + bias + noise, so
 ///   a level vehicle at rest (or in hover) reads (0, 0, -g).
 /// - mag [uT] = R(q)^T m_NED + bias + noise, with a fixed field m_NED.
@@ -39,6 +40,7 @@ struct ImuParams {
   Vec3<Scalar> accel_bias;     ///< [m/s^2]
   Vec3<Scalar> mag_bias;       ///< [uT]
   Vec3<Scalar> mag_field_ned;  ///< earth field in NED [uT]
+  Scalar gyro_range_rad_s;     ///< full scale: readings clip at +-this [rad/s]; 0: no clipping
 };
 
 /// A sample of the three sensors.
@@ -70,6 +72,7 @@ template <typename Scalar>
       Vec3<Scalar>(Scalar(2e-3), Scalar(-1.5e-3), Scalar(3e-3)) * g,
       Vec3<Scalar>::Zero(),
       example_mag_field_ned<Scalar>(),
+      Scalar(2000) * d2r,  // FS_SEL = 3, the widest range
   };
 }
 
@@ -88,7 +91,7 @@ template <typename Scalar>
 template <typename Scalar>
 [[nodiscard]] inline ImuParams<Scalar> ideal_imu() noexcept {
   return ImuParams<Scalar>{Scalar(0), Scalar(0), Scalar(0), Vec3<Scalar>::Zero(), Vec3<Scalar>::Zero(),
-                           Vec3<Scalar>::Zero(), example_mag_field_ned<Scalar>()};
+                           Vec3<Scalar>::Zero(), example_mag_field_ned<Scalar>(), Scalar(0)};
 }
 
 /// Seeded IMU. Invariant: the same seed and the same inputs give the same samples.
@@ -108,6 +111,10 @@ class ImuModel {
     const Scalar root_rate = dt_s > Scalar(0) ? Scalar(1) / std::sqrt(dt_s) : Scalar(0);
     ImuMeasurement<Scalar> m;
     m.gyro_rad_s = body_rate + params_.gyro_bias + (params_.gyro_noise_density * root_rate) * gyro_rng_.gaussian3();
+    if (params_.gyro_range_rad_s > Scalar(0)) {
+      const Scalar r = params_.gyro_range_rad_s;
+      for (int i = 0; i < 3; ++i) m.gyro_rad_s(i) = clamp(m.gyro_rad_s(i), -r, r);
+    }
     m.accel_mps2 = specific_force_body + params_.accel_bias +
                    (params_.accel_noise_density * root_rate) * accel_rng_.gaussian3();
     m.mag_ut = rotation_matrix<Scalar>(attitude).transpose() * params_.mag_field_ned + params_.mag_bias +
