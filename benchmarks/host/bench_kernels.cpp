@@ -261,8 +261,8 @@ void BM_adaptation(benchmark::State& state) {
   }
 }
 
-// The full 1 kHz step, AttitudeLoop::step: Madgwick IMU -> adaptive law -> saturating
-// allocation -> adaptation -> rotor output.
+// The full 1 kHz step, AttitudeLoop::step: gyro-clip check -> Madgwick IMU -> adaptive law
+// -> saturating allocation -> adaptation -> rotor output.
 template <typename S>
 void BM_full_step(benchmark::State& state) {
   const Samples<S>& in = samples<S>();
@@ -270,7 +270,8 @@ void BM_full_step(benchmark::State& state) {
   quadftc::AttitudeLoop<S, quadftc::AdaptiveFtc<S>> loop(
       quadftc::AdaptiveFtc<S>(v, quadftc::presets::tuned_gains<S>(), quadftc::presets::tuned_adaptation<S>(),
                               quadftc::plus_mixer<S>(v)),
-      quadftc::allocator_params<S>(v), quadftc::RotorOutput<S>(quadftc::presets::paper_pwm<S>(), v));
+      quadftc::allocator_params<S>(v), quadftc::RotorOutput<S>(quadftc::presets::paper_pwm<S>(), v), {},
+      S(2000) * quadftc::Constants<S>::deg_to_rad());  // MPU-9250 FS_SEL = 3, as the firmware
   const quadftc::Setpoint<S> level{Quat<S>::Identity(), S(0)};
   std::uint32_t i = 0;
   for (auto _ : state) {

@@ -70,7 +70,8 @@ using FullStep = quadftc::AttitudeLoop<float, quadftc::AdaptiveFtc<float>>;
 FullStep full(quadftc::AdaptiveFtc<float>(vehicle, quadftc::presets::tuned_gains<float>(),
                                           quadftc::presets::tuned_adaptation<float>(), mixer),
               quadftc::allocator_params<float>(vehicle),
-              quadftc::RotorOutput<float>(quadftc::presets::paper_pwm<float>(), vehicle));
+              quadftc::RotorOutput<float>(quadftc::presets::paper_pwm<float>(), vehicle), {},
+              2000.0f * quadftc::Constants<float>::deg_to_rad());  // MPU-9250 FS_SEL = 3
 
 const quadftc::RotorOutput<float> rotor_output(quadftc::presets::paper_pwm<float>(), vehicle);
 

@@ -32,6 +32,9 @@ using quadftc::Vec3;
 constexpr float dt_s = 1.0f / static_cast<float>(rate_hz);
 constexpr float gyro_rad_s_per_lsb = quadftc::Constants<float>::deg_to_rad() / mpu9250::gyro_lsb_per_dps;
 constexpr float accel_mps2_per_lsb = quadftc::Constants<float>::standard_gravity() / mpu9250::accel_lsb_per_g;
+// Full scale of the gyro as configured (32767 LSB at 16.4 LSB per deg/s): the loop flags
+// clipped samples and adds back the rotation they hid (quadftc/gyro_clip.hpp).
+constexpr float gyro_range_rad_s = 32767.0f * gyro_rad_s_per_lsb;
 
 const quadftc::VehicleParams<float> vehicle = quadftc::presets::paper_testbed<float>();
 
@@ -41,7 +44,7 @@ using Loop = quadftc::AttitudeLoop<float, quadftc::AdaptiveFtc<float>>;
 Loop loop(quadftc::AdaptiveFtc<float>(vehicle, quadftc::presets::tuned_gains<float>(),
                                       quadftc::presets::tuned_adaptation<float>(), quadftc::plus_mixer<float>(vehicle)),
           quadftc::allocator_params<float>(vehicle),
-          quadftc::RotorOutput<float>(quadftc::presets::paper_pwm<float>(), vehicle));
+          quadftc::RotorOutput<float>(quadftc::presets::paper_pwm<float>(), vehicle), {}, gyro_range_rad_s);
 
 // Attitude-loop mode (Section 4): hold level; altitude is not fed back.
 const quadftc::Setpoint<float> level{quadftc::Quat<float>::Identity(), 0.0f};
@@ -79,7 +82,8 @@ std::uint32_t idle_ticks() noexcept {
   quadftc::Status status = r.status;
   out.cycles.filter = lap();  // the whole step
 #else
-  // AttitudeLoop::step, stage by stage.
+  // AttitudeLoop::step, stage by stage, for the per-stage cycle counts (without the
+  // gyro-clip stage, which only the one-call build above runs).
   quadftc::Status status = loop.filter().update_imu(gyro, accel, dt_s);
   out.cycles.filter = lap();
 

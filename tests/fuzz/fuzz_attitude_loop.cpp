@@ -1,6 +1,7 @@
 // libFuzzer target: quadftc::AttitudeLoop (attitude_loop.hpp) over sequences of arbitrary
 // IMU samples (6- and 9-axis), dt, setpoints, altitude inputs, direct-state steps and
-// resets, for the adaptive, nominal and PID laws with the paper or tuned presets.
+// resets, for the adaptive, nominal and PID laws with the paper or tuned presets, and an
+// arbitrary gyro range (so clipped samples and the missed-rotation path are exercised).
 // Properties after every step: every StepResult field finite; rotor speeds within the
 // limits; pulse widths and timer ticks within the configured range; squared speeds within
 // the allocator's limits; theta_hat in [0, 0.9]; the filter's attitude unit to 1e-5.
@@ -25,7 +26,7 @@ void fly(Input& in, const Controller& controller) {
   const quadftc::VehicleParams<Scalar> v = quadftc::presets::paper_testbed<Scalar>();
   const quadftc::RotorOutput<Scalar> out(quadftc::presets::paper_pwm<Scalar>(), v);
   const quadftc::AllocatorParams<Scalar> ap = quadftc::allocator_params(v);
-  quadftc::AttitudeLoop<Scalar, Controller> loop(controller, ap, out);
+  quadftc::AttitudeLoop<Scalar, Controller> loop(controller, ap, out, {}, in.scalar<Scalar>(Scalar(5), Scalar(40)));
   const Scalar p_lo = out.pulse_width_us(out.speed_min()), p_hi = out.pulse_width_us(out.speed_max());
   const std::uint32_t t_lo = out.compare_ticks(p_lo), t_hi = out.compare_ticks(p_hi);
   quadftc::Setpoint<Scalar> sp{quadftc::Quat<Scalar>::Identity(), Scalar(0)};
