@@ -228,6 +228,8 @@ TEST(AdversarialAblation, WithoutTheRangeTheClippedTumbleLosesTheAttitude) {
   loop.run_until(kEventTime + S(12), GyroClip{});
   const S est_err =
       quadftc::Constants<S>::rad_to_deg() * loop.plant().state().attitude.angularDistance(loop.filter().attitude());
+  std::printf("adaptive kick 60 rad/s, loop not told the range: final tilt %.2f deg, estimate error %.2f deg\n",
+              static_cast<double>(loop.last_tilt_deg()), static_cast<double>(est_err));
   EXPECT_FALSE(quadftc::has(loop.status(), Status::gyro_saturated));
   EXPECT_FALSE(loop.ever_non_finite());
   EXPECT_GT(est_err, S(90));
