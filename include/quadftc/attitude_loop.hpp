@@ -25,6 +25,7 @@
 
 #include "quadftc/allocation.hpp"
 #include "quadftc/backstepping.hpp"
+#include "quadftc/detail/compiler.hpp"
 #include "quadftc/gyro_clip.hpp"
 #include "quadftc/madgwick.hpp"
 #include "quadftc/rotor_output.hpp"
@@ -80,8 +81,7 @@ class AttitudeLoop {
   /// the first in-range sample after it first turns the estimate by the missed rotation.
   [[nodiscard]] StepResult<Scalar> step(const ImuSample<Scalar>& imu, const Setpoint<Scalar>& setpoint, Scalar dt_s,
                                         Scalar position_z_m = Scalar(0), Scalar velocity_z_mps = Scalar(0)) noexcept {
-    Status filter_status = filter_.rotate_body(clip_.take_missed_rotation(imu.gyro_rad_s));
-    if (clip_.clipped() != 0u) filter_status |= Status::gyro_saturated;
+    Status filter_status = clip_.engaged(imu.gyro_rad_s) ? begin_clipped(imu.gyro_rad_s) : Status::ok;
     filter_status |= imu.has_mag ? filter_.update_marg(imu.gyro_rad_s, imu.accel_mps2, imu.mag, dt_s)
                                  : filter_.update_imu(imu.gyro_rad_s, imu.accel_mps2, dt_s);
     const VehicleState<Scalar> state{filter_.attitude(), imu.gyro_rad_s, position_z_m, velocity_z_mps};
@@ -124,6 +124,23 @@ class AttitudeLoop {
   [[nodiscard]] const GyroClipCompensator<Scalar>& gyro_clip() const noexcept { return clip_; }
 
  private:
+  // Gyro clipped now or an interval in progress: add back a finished interval's missed
+  // rotation, flag the sample. Out of line: the hot path only pays the engaged() test.
+  QUADFTC_COLD Status begin_clipped(const Vec3<Scalar>& gyro) noexcept {
+    Status s = filter_.rotate_body(clip_.take_missed_rotation(gyro));
+    if (clip_.clipped() != 0u) s |= Status::gyro_saturated;
+    return s;
+  }
+
+  // The torque this step applies, B_hat(k) Omega_bar(k), into the missed-rotation sum.
+  QUADFTC_COLD void accumulate_clipped(const Vec3<Scalar>& gyro, const LawOutput<Scalar>& law,
+                                       const Allocation<Scalar>& a, Scalar dt_s) noexcept {
+    const Vec3<Scalar> torque = (controller_.effectiveness() * a.omega_sq).template tail<3>();
+    const Scalar range = clip_.range_rad_s();
+    const Vec3<Scalar> rate = gyro.cwiseMax(-range).cwiseMin(range);
+    clip_.accumulate(gyro, angular_acceleration<Scalar>(law.g2.template tail<3>(), torque, rate), dt_s);
+  }
+
   // law -> allocation with controller.effectiveness() -> adaptation -> rotor output. With
   // track_clip and a clipped gyro axis, the torque this step applies, B_hat(k) Omega_bar(k),
   // feeds the missed-rotation sum (gyro_clip.hpp).
@@ -132,12 +149,7 @@ class AttitudeLoop {
     StepResult<Scalar> r;
     const LawOutput<Scalar> law = controller_.compute(state, setpoint);
     const Allocation<Scalar> a = allocator_.allocate(controller_.effectiveness(), law.wrench);
-    if (track_clip && clip_.clipped() != 0u) {
-      const Vec3<Scalar> torque = (controller_.effectiveness() * a.omega_sq).template tail<3>();
-      const Scalar range = clip_.range_rad_s();
-      const Vec3<Scalar> rate = state.body_rate_rad_s.cwiseMax(-range).cwiseMin(range);
-      clip_.accumulate(state.body_rate_rad_s, angular_acceleration<Scalar>(law.g2.template tail<3>(), torque, rate), dt_s);
-    }
+    if (track_clip && clip_.clipped() != 0u) accumulate_clipped(state.body_rate_rad_s, law, a, dt_s);
     const Status adapt_status = controller_.adapt(law, a, dt_s);
     const RotorCommands<Scalar, 4> cmd = output_.template command<4>(a.omega_sq);
     r.omega_sq = a.omega_sq;

@@ -103,7 +103,15 @@ class GyroClipCompensator {
   /// @param range_rad_s full-scale range of the gyro. 0 (default), negative or non-finite:
   /// range unknown, the compensator never reports a clipped axis and returns zero.
   explicit GyroClipCompensator(Scalar range_rad_s = Scalar(0)) noexcept
-      : range_(gyro_range_valid(range_rad_s) ? range_rad_s : Scalar(0)) {}
+      : range_(gyro_range_valid(range_rad_s) ? range_rad_s : Scalar(0)), limit_(clip_fraction<Scalar>() * range_) {}
+
+  /// True when take_missed_rotation() has work for this sample: an axis reads clipped, or a
+  /// clipped interval is in progress. False when the range is unknown. The cheap test a
+  /// 1 kHz loop makes before the rest (three comparisons in the common case).
+  [[nodiscard]] bool engaged(const Vec3<Scalar>& gyro) const noexcept {
+    return clipped_ != 0u || (limit_ > Scalar(0) && (std::abs(gyro.x()) >= limit_ || std::abs(gyro.y()) >= limit_ ||
+                                                     std::abs(gyro.z()) >= limit_));
+  }
 
   /// Call at the start of a step with the sample about to be integrated. Axes that were
   /// clipped and now read in range return the rotation the filter missed on them (body
@@ -163,6 +171,7 @@ class GyroClipCompensator {
   Vec3<Scalar> missed_ = Vec3<Scalar>::Zero();
   Vec3<Scalar> elapsed_ = Vec3<Scalar>::Zero();
   Scalar range_;
+  Scalar limit_;  // 98 % of the range; 0 when disabled
   std::uint8_t clipped_ = 0u;
 };
 

@@ -14,3 +14,11 @@
 #else
 #define QUADFTC_UNROLL4
 #endif
+
+/// Keep a rarely taken branch's body out of line (and out of the hot path's registers):
+/// the gyro-clip handling of AttitudeLoop runs only while a gyro axis is at its range.
+#if defined(__GNUC__) || defined(__clang__)
+#define QUADFTC_COLD __attribute__((cold, noinline))
+#else
+#define QUADFTC_COLD
+#endif
