@@ -63,6 +63,7 @@ template <typename Scalar>
 struct StructuredLu {
   Mat4<Scalar> lu;            ///< strictly lower part: multipliers; upper part: U
   Vec4<Scalar> inv_pivot;     ///< 1 / U(k, k), or 0 where the pivot failed
+  Vec4<Scalar> row_l1;        ///< l1 norm of each row of B (what the pivot tests scale by)
   bool regular;               ///< every pivot above threshold times its row's l1 norm
 };
 
@@ -73,8 +74,8 @@ struct StructuredLu {
 /// so pivot 4 = det(B) / (p1 p2 p3) is nonzero exactly when B is invertible.
 template <typename Scalar>
 [[nodiscard]] inline StructuredLu<Scalar> factor_structured(const Mat4<Scalar>& b, Scalar threshold) noexcept {
-  StructuredLu<Scalar> f{b, Vec4<Scalar>::Zero(), true};
-  const Vec4<Scalar> scale = threshold * row_l1(b);
+  StructuredLu<Scalar> f{b, Vec4<Scalar>::Zero(), row_l1(b), true};
+  const Vec4<Scalar> scale = threshold * f.row_l1;
   // cppcheck-suppress constVariable ; Eigen is not on cppcheck's path: a(i, j) -= ... writes
   Mat4<Scalar>& a = f.lu;
   QUADFTC_UNROLL4
@@ -316,9 +317,10 @@ template <typename Scalar>
 
 }  // namespace detail
 
-/// Saturation-aware allocation: solve B Omega_bar = w (solve_structured's factors), split
-/// the solution into per-axis directions P = B^-1 (so a faulted B keeps its meaning), and
-/// fit [omega_sq_min, omega_sq_max] by the configured AxisPriority. Stateless; bounded
+/// Saturation-aware allocation: solve B Omega_bar = w (solve_structured's factors); when
+/// that solution leaves the rotor range, split it into per-axis directions P = B^-1 (so a
+/// faulted B keeps its meaning) and fit [omega_sq_min, omega_sq_max] by the configured
+/// AxisPriority. Stateless; bounded
 /// run time (fixed 4 x 4 loops); no heap.
 /// @note Eqs. (15) and (28) of the paper; DESIGN.md §7.1-7.2; docs/allocation.md.
 template <typename Scalar>
@@ -357,41 +359,59 @@ class Allocator {
       if (!finite) status |= Status::bad_demand;
     }
 
-    // Per-axis directions from the fixed-order factors; the fallback when singular.
     const detail::StructuredLu<Scalar> f = detail::factor_structured(b, default_pivot_threshold<Scalar>());
-    const Mat4<Scalar> b_used = f.regular ? b : detail::sanitized(b);
-    const Vec4<Scalar> limited = limit_demand(b_used, demand, hi);
-    detail::AxisSplit<Scalar> split;
-    bool regular = f.regular;
-    if (regular) {
-      split.thrust_dir = detail::substitute(f, Vec4<Scalar>::UnitX().eval());
-      split.roll_pitch = detail::substitute(f, Vec4<Scalar>(Scalar(0), limited(1), limited(2), Scalar(0)));
-      split.yaw = detail::substitute(f, Vec4<Scalar>(Scalar(0), Scalar(0), Scalar(0), limited(3)));
-      regular = all_finite(split.thrust_dir) && all_finite(split.roll_pitch) && all_finite(split.yaw);
-    }
-    if (!regular) {
-      status |= Status::allocation_singular;
-      const Mat4<Scalar> p = detail::fallback_directions(b);
-      split.thrust_dir = p.col(0);
-      split.roll_pitch = p.col(1) * limited(1) + p.col(2) * limited(2);
-      split.yaw = Vec4<Scalar>::Zero();
-    }
-    const Scalar t_max = split.thrust_dir.cwiseAbs().maxCoeff();
-    for (int i = 0; i < 4; ++i) {
-      const Scalar t = split.thrust_dir(i);
-      const bool moved = std::abs(t) > Scalar(1e-4) * t_max;
-      const Scalar divisor = moved ? t : Scalar(1);  // never divide by a vanishing entry
-      split.inv_thrust(i) = moved ? Scalar(1) / divisor : Scalar(0);
-    }
-
-    // The exact solution when it fits (up to rounding); else the priority sequence.
+    Mat4<Scalar> sanitized_b;  // only filled (and used) when B is singular or non-finite
+    if (!f.regular) sanitized_b = detail::sanitized(b);
+    const Mat4<Scalar>& b_used = f.regular ? b : sanitized_b;
+    // A regular B is finite (a NaN or infinite entry fails a pivot test), so its row norms
+    // are the factor's.
+    const Vec4<Scalar> l1 = f.regular ? f.row_l1 : detail::row_l1(b_used);
+    const Vec4<Scalar> limited = limit_demand(l1, demand, hi);
     const Scalar eps = std::numeric_limits<Scalar>::epsilon();
     const Scalar speed_tol = Scalar(64) * eps * (hi > Scalar(1) ? hi : Scalar(1));
-    const Vec4<Scalar> thrust = split.thrust_dir * limited(0);
-    const Vec4<Scalar> exact = thrust + split.roll_pitch + split.yaw;
-    bool outside = false;
-    for (int i = 0; i < 4; ++i) outside = outside || !(exact(i) >= lo - speed_tol && exact(i) <= hi + speed_tol);
-    const Vec4<Scalar> fitted = outside ? fit(thrust, split, lo, hi) : exact;
+    const auto within = [lo, hi, speed_tol](const Vec4<Scalar>& x) {
+      bool in = true;
+      for (int i = 0; i < 4; ++i) in = in && x(i) >= lo - speed_tol && x(i) <= hi + speed_tol;  // NaN: false
+      return in;
+    };
+
+    // The common case: the exact solution, one substitution, fits the range (up to rounding).
+    Vec4<Scalar> fitted = Vec4<Scalar>::Zero();
+    bool outside = true;
+    if (f.regular) {
+      fitted = detail::substitute(f, limited);
+      outside = !within(fitted);
+    }
+    if (outside) {
+      // Per-axis directions from the same factors (the fallback when singular), then the
+      // exact solution again as their sum, or the priority sequence when it does not fit.
+      detail::AxisSplit<Scalar> split;
+      bool regular = f.regular;
+      if (regular) {
+        split.thrust_dir = detail::substitute(f, Vec4<Scalar>::UnitX().eval());
+        split.roll_pitch = detail::substitute(f, Vec4<Scalar>(Scalar(0), limited(1), limited(2), Scalar(0)));
+        split.yaw = detail::substitute(f, Vec4<Scalar>(Scalar(0), Scalar(0), Scalar(0), limited(3)));
+        regular = all_finite(split.thrust_dir) && all_finite(split.roll_pitch) && all_finite(split.yaw);
+      }
+      if (!regular) {
+        status |= Status::allocation_singular;
+        const Mat4<Scalar> p = detail::fallback_directions(b);
+        split.thrust_dir = p.col(0);
+        split.roll_pitch = p.col(1) * limited(1) + p.col(2) * limited(2);
+        split.yaw = Vec4<Scalar>::Zero();
+      }
+      const Scalar t_max = split.thrust_dir.cwiseAbs().maxCoeff();
+      for (int i = 0; i < 4; ++i) {
+        const Scalar t = split.thrust_dir(i);
+        const bool moved = std::abs(t) > Scalar(1e-4) * t_max;
+        const Scalar divisor = moved ? t : Scalar(1);  // never divide by a vanishing entry
+        split.inv_thrust(i) = moved ? Scalar(1) / divisor : Scalar(0);
+      }
+      const Vec4<Scalar> thrust = split.thrust_dir * limited(0);
+      const Vec4<Scalar> exact = thrust + split.roll_pitch + split.yaw;
+      outside = !within(exact);
+      fitted = outside ? fit(thrust, split, lo, hi) : exact;
+    }
 
     Allocation<Scalar> out;
     for (int i = 0; i < 4; ++i) out.omega_sq(i) = clamp(fitted(i), lo, hi);
@@ -410,7 +430,7 @@ class Allocator {
         if (at_limit) out.saturated = static_cast<std::uint8_t>(out.saturated | (1u << i));
       }
     }
-    const Vec4<Scalar> axis_scale = b_used.cwiseAbs().rowwise().sum() * hi;
+    const Vec4<Scalar> axis_scale = l1 * hi;
     const auto short_of = [&](int i) {
       return std::abs(out.unallocated(i)) > Scalar(256) * eps * (axis_scale(i) + std::abs(demand(i)));
     };
@@ -427,8 +447,9 @@ class Allocator {
   /// anyway, and the fitted command depends only on the direction of the roll/pitch and
   /// yaw demands and on where U lies outside the range, so this changes no result; it keeps
   /// huge finite demands from overflowing the directions.
-  [[nodiscard]] static Vec4<Scalar> limit_demand(const Mat4<Scalar>& b, const Vec4<Scalar>& w, Scalar hi) noexcept {
-    const Vec4<Scalar> cap = Scalar(2) * b.cwiseAbs().rowwise().sum() * hi;
+  [[nodiscard]] static Vec4<Scalar> limit_demand(const Vec4<Scalar>& row_l1, const Vec4<Scalar>& w,
+                                                 Scalar hi) noexcept {
+    const Vec4<Scalar> cap = Scalar(2) * row_l1 * hi;
     Vec4<Scalar> out = w;
     out(0) = clamp(w(0), -cap(0), cap(0));
     out(3) = clamp(w(3), -cap(3), cap(3));
