@@ -5,6 +5,7 @@
 
 #include "quadftc/attitude_loop.hpp"
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -305,6 +306,33 @@ TYPED_TEST(AttitudeLoopTest, ClippedGyroIsFlaggedAndItsMissedRotationAddedBack) 
   (void)aware.step(clipped, sp, S(1e-3));
   EXPECT_EQ(aware.reset(), Status::ok);
   EXPECT_EQ(aware.gyro_clip().clipped(), 0u);
+}
+
+TYPED_TEST(AttitudeLoopTest, StageHookSeesEveryStageInOrderAndChangesNothing) {
+  using S = TypeParam;
+  auto with = this->tb.loop(this->tb.adaptive());
+  auto without = this->tb.loop(this->tb.adaptive());
+  const Setpoint<S> sp{quadftc::from_euler_zyx<S>(S(0.1), S(-0.05), S(0)), S(0)};
+  std::array<quadftc::Stage, 8> seen{};
+  int count = 0;
+  const auto hook = [&seen, &count](quadftc::Stage st) noexcept {
+    if (count < 8) seen[static_cast<std::size_t>(count)] = st;
+    ++count;
+  };
+  for (int k = 0; k < 20; ++k) {
+    const ImuSample<S> imu{Vec3<S>(S(0.1) * static_cast<S>(k % 3), S(-0.2), S(0.05)),
+                           Vec3<S>(S(0.3), S(-0.2), S(-9.7)), Vec3<S>::Zero(), false};
+    count = 0;
+    const StepResult<S> a = with.step(imu, sp, S(1e-3), S(0), S(0), hook);
+    const StepResult<S> b = without.step(imu, sp, S(1e-3));
+    ASSERT_EQ(count, 5);
+    EXPECT_EQ(a.omega_sq, b.omega_sq);
+    EXPECT_EQ(a.compare_ticks, b.compare_ticks);
+    EXPECT_EQ(a.status, b.status);
+  }
+  const std::array<quadftc::Stage, 5> order{quadftc::Stage::filter, quadftc::Stage::law, quadftc::Stage::allocation,
+                                            quadftc::Stage::adaptation, quadftc::Stage::output};
+  for (std::size_t i = 0; i < order.size(); ++i) EXPECT_EQ(seen[i], order[i]) << i;
 }
 
 TYPED_TEST(AttitudeLoopTest, NoHeapInAnyStep) {

@@ -2,9 +2,9 @@
 // effectiveness -> adaptation from the applied squared speeds -> rotor output.
 //
 // The state is one quadftc::AttitudeLoop. Its step() is the single call a firmware needs;
-// this example runs the same stages through the loop's accessors instead, in the same
-// order, so that each can be timed with the DWT cycle counter. Define
-// FLIGHT_CONTROL_ONE_CALL to call loop.step() and time the whole step only.
+// this example passes it a stage hook that reads the DWT cycle counter after each stage
+// (filter, law, allocation, adaptation, output). Define FLIGHT_CONTROL_ONE_CALL to call
+// loop.step() without the hook and time the whole step only.
 //
 // Sensor to body axes: this board mounts the MPU-9250 with its x forward, y left, z up, so
 // FRD = (x, -y, -z) for both gyro and accelerometer. Change body_from_chip() for another
@@ -66,47 +66,34 @@ std::uint32_t idle_ticks() noexcept {
   Output out{};
   const Vec3<float> gyro = body_from_chip(raw.gyro, gyro_rad_s_per_lsb);
   const Vec3<float> accel = body_from_chip(raw.accel, accel_mps2_per_lsb);
+  const quadftc::ImuSample<float> imu{gyro, accel, Vec3<float>::Zero(), false};
 
+#ifdef FLIGHT_CONTROL_ONE_CALL
+  const std::uint32_t t0 = board::cycles();
+  const quadftc::StepResult<float> r = loop.step(imu, level, dt_s);
+  out.cycles.filter = board::cycles() - t0;  // the whole step
+#else
+  // The same call with a stage hook that reads the DWT cycle counter after each stage.
+  StageCycles& c = out.cycles;
   std::uint32_t t = board::cycles();
-  const auto lap = [&t]() noexcept {
+  const auto lap = [&c, &t](quadftc::Stage stage) noexcept {
     const std::uint32_t now = board::cycles();
     const std::uint32_t elapsed = now - t;
     t = now;
-    return elapsed;
+    switch (stage) {
+      case quadftc::Stage::filter: c.filter = elapsed; break;
+      case quadftc::Stage::law: c.law = elapsed; break;
+      case quadftc::Stage::allocation: c.allocation = elapsed; break;
+      case quadftc::Stage::adaptation: c.adaptation = elapsed; break;
+      case quadftc::Stage::output: c.output = elapsed; break;
+    }
   };
-
-#ifdef FLIGHT_CONTROL_ONE_CALL
-  const quadftc::StepResult<float> r = loop.step(quadftc::ImuSample<float>{gyro, accel, Vec3<float>::Zero(), false},
-                                                 level, dt_s);
-  for (unsigned s = 0; s < 4; ++s) out.compare_ticks[s] = r.compare_ticks[s];
-  quadftc::Status status = r.status;
-  out.cycles.filter = lap();  // the whole step
-#else
-  // AttitudeLoop::step, stage by stage, for the per-stage cycle counts (without the
-  // gyro-clip stage, which only the one-call build above runs).
-  quadftc::Status status = loop.filter().update_imu(gyro, accel, dt_s);
-  out.cycles.filter = lap();
-
-  const quadftc::VehicleState<float> state{loop.filter().attitude(), gyro, 0.0f, 0.0f};
-  const quadftc::LawOutput<float> law = loop.controller().compute(state, level);
-  status |= law.status;
-  out.cycles.law = lap();
-
-  const quadftc::Allocation<float> allocation = loop.allocator().allocate(loop.controller().effectiveness(), law.wrench);
-  status |= allocation.status;
-  out.cycles.allocation = lap();
-
-  status |= loop.controller().adapt(law, allocation, dt_s);
-  out.cycles.adaptation = lap();
-
-  const quadftc::RotorCommands<float, 4> commands = loop.rotor_output().command<4>(allocation.omega_sq);
-  status |= commands.status;
-  for (unsigned s = 0; s < 4; ++s) out.compare_ticks[s] = commands.compare_ticks[s];
-  out.cycles.output = lap();
+  const quadftc::StepResult<float> r = loop.step(imu, level, dt_s, 0.0f, 0.0f, lap);
 #endif
 
+  for (unsigned s = 0; s < 4; ++s) out.compare_ticks[s] = r.compare_ticks[s];
   out.attitude = loop.filter().attitude();
-  out.status = quadftc::bits(status);
+  out.status = quadftc::bits(r.status);
   return out;
 }
 

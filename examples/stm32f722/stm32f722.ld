@@ -32,12 +32,14 @@ SECTIONS
     KEEP(*(.vectors))
   } > FLASH
 
-  /* quadftc code that must not take ITCM space: constructors (run once) and the singular-
-   * allocation fallback. Listed before .itcm_text, so these sections are taken here first. */
+  /* quadftc code that must not take ITCM space: constructors (run once), the singular-
+   * allocation fallback and functions the compiler marked cold (the gyro-clip handling of
+   * AttitudeLoop, QUADFTC_COLD). Listed before .itcm_text, so these are taken here first. */
   .text_cold :
   {
     *(.text._ZN7quadftc*C[12]E* .text._ZNK7quadftc*C[12]E*)
     *(.text.*fallback_directions*)
+    *(.text.unlikely .text.unlikely.*)
   } > FLASH
 
   /* The control path; listed before .text so these sections are taken here first. */

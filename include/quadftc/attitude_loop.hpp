@@ -58,6 +58,20 @@ struct StepResult {
   Status status = Status::ok;                ///< OR of every stage's bits
 };
 
+/// The stages of AttitudeLoop::step, in order, as passed to a stage hook.
+enum class Stage : std::uint8_t {
+  filter,      ///< gyro-clip check and Madgwick update
+  law,         ///< control law -> wrench demand
+  allocation,  ///< wrench -> squared speeds within the rotor limits
+  adaptation,  ///< theta_hat update with projection (B_hat for the next step)
+  output,      ///< squared speeds -> rpm -> eq. (35) pulse -> timer ticks
+};
+
+/// Stage hook that does nothing (the default of AttitudeLoop::step).
+struct NoStageHook {
+  void operator()(Stage /*finished*/) const noexcept {}
+};
+
 /// Filter + controller + allocator + rotor output for one vehicle.
 /// Invariants: every output of step() and step_state() is finite; the controller sees the
 /// same effectiveness it is asked to adapt.
@@ -79,13 +93,19 @@ class AttitudeLoop {
   /// the filter's attitude (always unit) and the gyro sample as body rate. p_z, v_z are used
   /// in altitude mode only. With a gyro range set, a clipped sample raises gyro_saturated and
   /// the first in-range sample after it first turns the estimate by the missed rotation.
+  /// hook(Stage) is called after each stage, in order (e.g. to read a cycle counter: the
+  /// example firmware times every stage this way); the default does nothing and costs
+  /// nothing.
+  template <class StageHook = NoStageHook>
   [[nodiscard]] StepResult<Scalar> step(const ImuSample<Scalar>& imu, const Setpoint<Scalar>& setpoint, Scalar dt_s,
-                                        Scalar position_z_m = Scalar(0), Scalar velocity_z_mps = Scalar(0)) noexcept {
+                                        Scalar position_z_m = Scalar(0), Scalar velocity_z_mps = Scalar(0),
+                                        const StageHook& hook = {}) noexcept {
     Status filter_status = clip_.engaged(imu.gyro_rad_s) ? begin_clipped(imu.gyro_rad_s) : Status::ok;
     filter_status |= imu.has_mag ? filter_.update_marg(imu.gyro_rad_s, imu.accel_mps2, imu.mag, dt_s)
                                  : filter_.update_imu(imu.gyro_rad_s, imu.accel_mps2, dt_s);
+    hook(Stage::filter);
     const VehicleState<Scalar> state{filter_.attitude(), imu.gyro_rad_s, position_z_m, velocity_z_mps};
-    StepResult<Scalar> r = run(state, setpoint, dt_s, true);
+    StepResult<Scalar> r = run(state, setpoint, dt_s, true, hook);
     r.status |= filter_status;
     return r;
   }
@@ -101,7 +121,7 @@ class AttitudeLoop {
         detail::sanitize_attitude<Scalar>(setpoint.attitude, Quat<Scalar>::Identity(), Status::bad_setpoint, ignored);
     VehicleState<Scalar> checked = state;
     checked.attitude = detail::sanitize_attitude<Scalar>(state.attitude, q_d, Status::bad_state, ignored);
-    return run(checked, setpoint, dt_s, false);
+    return run(checked, setpoint, dt_s, false, NoStageHook{});
   }
 
   /// Filter back to q (identity by default) and the controller's memory (estimates,
@@ -144,14 +164,19 @@ class AttitudeLoop {
   // law -> allocation with controller.effectiveness() -> adaptation -> rotor output. With
   // track_clip and a clipped gyro axis, the torque this step applies, B_hat(k) Omega_bar(k),
   // feeds the missed-rotation sum (gyro_clip.hpp).
+  template <class StageHook>
   [[nodiscard]] StepResult<Scalar> run(const VehicleState<Scalar>& state, const Setpoint<Scalar>& setpoint,
-                                       Scalar dt_s, bool track_clip) noexcept {
+                                       Scalar dt_s, bool track_clip, const StageHook& hook) noexcept {
     StepResult<Scalar> r;
     const LawOutput<Scalar> law = controller_.compute(state, setpoint);
+    hook(Stage::law);
     const Allocation<Scalar> a = allocator_.allocate(controller_.effectiveness(), law.wrench);
     if (track_clip && clip_.clipped() != 0u) accumulate_clipped(state.body_rate_rad_s, law, a, dt_s);
+    hook(Stage::allocation);
     const Status adapt_status = controller_.adapt(law, a, dt_s);
+    hook(Stage::adaptation);
     const RotorCommands<Scalar, 4> cmd = output_.template command<4>(a.omega_sq);
+    hook(Stage::output);
     r.omega_sq = a.omega_sq;
     r.speed = cmd.speed;
     r.pulse_width_us = cmd.pulse_width_us;
