@@ -80,8 +80,8 @@ template <typename Scalar>
   return inv_inertia.cwiseProduct(torque - omega.cross(j_omega));
 }
 
-/// Per-axis record of the rotation a clipped gyro missed. Fixed-size (two vectors, a range
-/// and a mask), no heap. Use, once per sample of period dt:
+/// Per-axis record of the rotation a clipped gyro missed. Fixed-size (two vectors, the
+/// range, its 98 % limit and a mask), no heap. Use, once per sample of period dt:
 ///
 ///     const Vec3 missed = clip.take_missed_rotation(gyro);   // before the filter step
 ///     (void)filter.rotate_body(missed);                       // zero unless an axis came back
