@@ -48,6 +48,25 @@ TYPED_TEST(SimImuTest, DatasheetDefaults) {
   EXPECT_NEAR(p.accel_noise_density, S(300e-6 * 9.80665), per_type<S>(1e-9, 1e-15));
 }
 
+TYPED_TEST(SimImuTest, GyroClipsAtItsFullScale) {
+  using S = TypeParam;
+  ImuParams<S> p = quadftc::sim::ideal_imu<S>();
+  EXPECT_EQ(p.gyro_range_rad_s, S(0));  // ideal: no clipping
+  const Vec3<S> fast(S(50), S(-60), S(10));
+  const Vec3<S> f(S(0), S(0), S(-9.80665));
+  ImuModel<S> unclipped(p, 1u);
+  EXPECT_EQ(unclipped.sample(Quat<S>::Identity(), fast, f, S(1e-3)).gyro_rad_s, fast);
+  // MPU-9250 at FS_SEL = 3: +-2000 deg/s.
+  const S range = S(2000) * Constants<S>::pi() / S(180);
+  EXPECT_NEAR(quadftc::sim::mpu9250_imu<S>().gyro_range_rad_s, range, per_type<S>(1e-5, 1e-12));
+  p.gyro_range_rad_s = range;
+  ImuModel<S> clipped(p, 1u);
+  const Vec3<S> g = clipped.sample(Quat<S>::Identity(), fast, f, S(1e-3)).gyro_rad_s;
+  EXPECT_EQ(g.x(), range);
+  EXPECT_EQ(g.y(), -range);
+  EXPECT_EQ(g.z(), S(10));  // in range: untouched
+}
+
 TYPED_TEST(SimImuTest, NoiseMatchesDensityAndIsWhite) {
   using S = TypeParam;
   ImuParams<S> p = quadftc::sim::mpu9250_imu<S>();
