@@ -22,15 +22,13 @@
 ///
 /// one running sum per axis (the reading, clipped near the range, enters because it is not
 /// exactly g1: the offset calibration and the 98 % threshold below put them apart). For a
-/// torque held over each sample period the sum is the exact integral (accumulate()). It is exact for a rotation about one body axis under a known
-/// torque. With several axes clipped at once (the rotation is applied axis by axis), with the
+/// rotation about one body axis under a known torque held over each sample period, the sum
+/// is the exact integral (accumulate()). With several axes clipped at once (the rotation is applied axis by axis), with the
 /// gyroscopic term evaluated at the clipped rate, or with an error in the torque model
 /// (rotor lag, an unknown fault), it is an approximation.
 ///
-/// An axis counts as clipped at or beyond kClipFraction (98 %) of the range, so a reading a
-/// few counts below full scale, or one with the offset calibration subtracted, is caught.
-/// The same fraction is used by x-io Technologies' Fusion AHRS for its rate-recovery
-/// trigger (Fusion README, "gyroscopeRange").
+/// An axis counts as clipped at or beyond clip_fraction() (98 %) of the range, so a reading
+/// a few counts below full scale, or one with the offset calibration subtracted, is caught.
 
 #include <cmath>
 #include <cstdint>

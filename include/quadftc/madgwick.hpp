@@ -27,6 +27,7 @@
 #include <limits>
 
 #include "quadftc/detail/assert.hpp"
+#include "quadftc/quaternion.hpp"
 #include "quadftc/status.hpp"
 #include "quadftc/types.hpp"
 
@@ -113,19 +114,15 @@ class Madgwick {
   }
 
   /// Turn the estimate by a rotation vector given in the body frame [rad]:
-  /// q <- q (x) exp(rotation / 2). Used to add back the rotation a clipped gyro missed
+  /// q <- q (x) exp(rotation / 2) (quaternion.hpp's integrate_body_rate over a unit time).
+  /// Used to add back the rotation a clipped gyro missed
   /// (GyroClipCompensator). A zero vector does nothing; a non-finite one is refused with
   /// Status::bad_state and the state kept.
   [[nodiscard]] Status rotate_body(const Vec3<Scalar>& rotation_rad) noexcept {
     const Scalar angle_sq = rotation_rad.squaredNorm();
     if (angle_sq == Scalar(0)) return Status::ok;
     if (!(angle_sq <= std::numeric_limits<Scalar>::max())) return Status::bad_state;
-    const Scalar angle = std::sqrt(angle_sq);
-    const Scalar half = Scalar(0.5) * angle;
-    const Scalar k = std::sin(half) / angle;
-    const Quat<Scalar> turn(std::cos(half), k * rotation_rad.x(), k * rotation_rad.y(), k * rotation_rad.z());
-    q_ = q_ * turn;
-    q_.normalize();
+    q_ = integrate_body_rate<Scalar>(q_, rotation_rad, Scalar(1));
     return Status::ok;
   }
 
