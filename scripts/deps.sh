@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages a quadftc job needs. Usage: scripts/deps.sh GROUP...
-#   core  — compilers, CMake, Eigen, GoogleTest, Google Benchmark
+#   core  — compilers, CMake, Eigen, GoogleTest, Google Benchmark, CLI11, nlohmann-json (desktop tools)
 #   plot  — matplotlib for the demo's figures
 #   m7    — the Cortex-M7 cross toolchain and QEMU
 #   check — clang tools, cppcheck, valgrind for the reliability checks
@@ -8,7 +8,7 @@
 set -euo pipefail
 
 declare -A groups=(
-  [core]="cmake g++ make libeigen3-dev libgtest-dev libbenchmark-dev"
+  [core]="cmake g++ make libeigen3-dev libgtest-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev"
   [plot]="python3 python3-matplotlib"
   [m7]="gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm"
   [check]="clang clang-tidy cppcheck valgrind libclang-rt-14-dev"
