@@ -13,7 +13,8 @@ endif()
 
 option(QUADFTC_BUILD_TESTS "Build the GoogleTest suite" ${QUADFTC_TOP_LEVEL})
 option(QUADFTC_BUILD_BENCHMARKS "Build the Google Benchmark host benchmarks" ${QUADFTC_TOP_LEVEL})
-option(QUADFTC_BUILD_EXAMPLES "Build the examples and command-line tools" ${QUADFTC_TOP_LEVEL})
+option(QUADFTC_BUILD_EXAMPLES "Build the host examples (examples/)" ${QUADFTC_TOP_LEVEL})
+option(QUADFTC_BUILD_TOOLS "Build the desktop command-line tools (tools/)" ${QUADFTC_TOP_LEVEL})
 option(QUADFTC_INSTALL "Generate the install target" ${QUADFTC_TOP_LEVEL})
 option(QUADFTC_WARNINGS_AS_ERRORS "Treat warnings as errors on quadftc's own targets" OFF)
 option(QUADFTC_BUILD_FUZZERS "Build the libFuzzer targets in tests/fuzz (clang++ only)" OFF)
@@ -26,6 +27,10 @@ endif()
 
 include(GNUInstallDirs)
 
+# The three parts (docs/architecture.md):
+#   quadftc::quadftc  include/            the flight headers: what a firmware includes (Eigen only)
+#   quadftc::sim      sim/include/        the closed-loop simulator (plant, IMU model, scenarios)
+#   quadftc::tools    tools/include/      desktop-only code: identification, log readers, CSV
 add_library(quadftc INTERFACE)
 add_library(quadftc::quadftc ALIAS quadftc)
 target_compile_features(quadftc INTERFACE cxx_std_17)
@@ -33,6 +38,22 @@ target_include_directories(quadftc INTERFACE
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(quadftc INTERFACE Eigen3::Eigen)
+
+add_library(quadftc_sim INTERFACE)
+add_library(quadftc::sim ALIAS quadftc_sim)
+set_target_properties(quadftc_sim PROPERTIES EXPORT_NAME sim)
+target_include_directories(quadftc_sim INTERFACE
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/sim/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(quadftc_sim INTERFACE quadftc)
+
+add_library(quadftc_tools INTERFACE)
+add_library(quadftc::tools ALIAS quadftc_tools)
+set_target_properties(quadftc_tools PROPERTIES EXPORT_NAME tools)
+target_include_directories(quadftc_tools INTERFACE
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/tools/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(quadftc_tools INTERFACE quadftc)
 
 list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
 include(QuadftcWarnings)
@@ -55,14 +76,21 @@ endif()
 if(QUADFTC_BUILD_EXAMPLES)
   add_subdirectory(examples)
 endif()
+if(QUADFTC_BUILD_TOOLS AND NOT QUADFTC_CORTEX_M7)
+  add_subdirectory(tools)
+endif()
+# The STM32F722 firmware example: only with the Cortex-M7 toolchain (cmake --preset m7).
+if(QUADFTC_CORTEX_M7)
+  add_subdirectory(firmware/stm32f722)
+endif()
 if(QUADFTC_BUILD_FUZZERS)
   add_subdirectory(tests/fuzz)
 endif()
 
 if(QUADFTC_INSTALL)
   include(CMakePackageConfigHelpers)
-  install(TARGETS quadftc EXPORT quadftcTargets)
-  install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(TARGETS quadftc quadftc_sim quadftc_tools EXPORT quadftcTargets)
+  install(DIRECTORY include/ sim/include/ tools/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   install(EXPORT quadftcTargets
     NAMESPACE quadftc::
     DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/quadftc)

@@ -1,9 +1,9 @@
-# Each examples/<name>/ with a CMakeLists.txt is a host example or tool. The firmware
-# examples (stm32f722) are cross-compiled through the m7 preset instead.
+# Each examples/<name>/ with a CMakeLists.txt is a host example. The firmware example lives in
+# firmware/ and the desktop tools in tools/.
 file(GLOB quadftc_example_dirs LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(dir IN LISTS quadftc_example_dirs)
   get_filename_component(name ${dir} NAME)
-  if(IS_DIRECTORY ${dir} AND EXISTS ${dir}/CMakeLists.txt AND NOT name STREQUAL "stm32f722")
+  if(IS_DIRECTORY ${dir} AND EXISTS ${dir}/CMakeLists.txt)
     add_subdirectory(${name})
   endif()
 endforeach()

@@ -14,7 +14,7 @@ cmake -S . -B build/demo -DCMAKE_BUILD_TYPE=Release \
 if [[ -f scripts/reproduce.py ]]; then
   cmake --build build/demo --target quadftc-sim -j "${QUADFTC_JOBS:-2}"
   # Debian's python3 carries python3-matplotlib; another python3 on PATH may not.
-  /usr/bin/python3 scripts/reproduce.py build/demo/examples/sim/quadftc-sim "$out"
+  /usr/bin/python3 scripts/reproduce.py build/demo/tools/sim/quadftc-sim "$out"
 else
   cmake --build build/demo --target quadftc-madgwick-reference -j "${QUADFTC_JOBS:-2}"
   build/demo/examples/madgwick_reference/quadftc-madgwick-reference

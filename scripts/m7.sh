@@ -151,7 +151,7 @@ run_bench() {  # run_bench <preset>: instruction counts per kernel
 build_config m7
 check_opt_level m7 -O2
 build=build/m7
-images=("$build"/benchmarks/m7/*.elf "$build"/examples/stm32f722/*.elf)
+images=("$build"/benchmarks/m7/*.elf "$build"/firmware/stm32f722/*.elf)
 [[ -e "${images[0]}" ]] || fail "no M7 images were built"
 
 # --- proof 1 on the real images -----------------------------------------------------------
@@ -244,7 +244,7 @@ else
 fi
 
 # --- STM32F722 firmware ---------------------------------------------------------------------------
-fw="$build/examples/stm32f722/quadftc_stm32f722.elf"
+fw="$build/firmware/stm32f722/quadftc_stm32f722.elf"
 if [[ -e "$fw" ]]; then
   echo
   echo "STM32F722 firmware (flash = text + data, RAM = data + bss):"

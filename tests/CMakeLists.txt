@@ -6,7 +6,7 @@ file(GLOB quadftc_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tes
 foreach(src IN LISTS quadftc_test_sources)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE quadftc::quadftc GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE quadftc::quadftc quadftc::sim quadftc::tools GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   # Eigen's run-time allocation check: set_is_malloc_allowed(false) then traps any heap use.
   target_compile_definitions(${name} PRIVATE
@@ -24,18 +24,20 @@ foreach(heavy test_campaign test_adversarial)
   endif()
 endforeach()
 
-# Each public header compiles on its own (self-containment).
-file(GLOB_RECURSE quadftc_public_headers CONFIGURE_DEPENDS
-  RELATIVE ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/include/quadftc/*.hpp)
+# Each public header of the three parts compiles on its own (self-containment).
 set(selfcontained_sources)
-foreach(header IN LISTS quadftc_public_headers)
-  string(MAKE_C_IDENTIFIER ${header} id)
-  set(out ${CMAKE_CURRENT_BINARY_DIR}/selfcontained/${id}.cpp)
-  file(CONFIGURE OUTPUT ${out} CONTENT "#include <${header}>\n#include <${header}>\n")
-  list(APPEND selfcontained_sources ${out})
+foreach(part include sim/include tools/include)
+  file(GLOB_RECURSE part_headers CONFIGURE_DEPENDS
+    RELATIVE ${PROJECT_SOURCE_DIR}/${part} ${PROJECT_SOURCE_DIR}/${part}/quadftc/*.hpp)
+  foreach(header IN LISTS part_headers)
+    string(MAKE_C_IDENTIFIER ${header} id)
+    set(out ${CMAKE_CURRENT_BINARY_DIR}/selfcontained/${id}.cpp)
+    file(CONFIGURE OUTPUT ${out} CONTENT "#include <${header}>\n#include <${header}>\n")
+    list(APPEND selfcontained_sources ${out})
+  endforeach()
 endforeach()
 add_library(quadftc_header_selfcontained OBJECT ${selfcontained_sources})
-target_link_libraries(quadftc_header_selfcontained PRIVATE quadftc::quadftc)
+target_link_libraries(quadftc_header_selfcontained PRIVATE quadftc::quadftc quadftc::sim quadftc::tools)
 quadftc_strict_warnings(quadftc_header_selfcontained)
 
 # Downstream use: find_package of an installed tree, add_subdirectory, FetchContent.

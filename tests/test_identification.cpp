@@ -4,7 +4,7 @@
 // synthetic data from the paper's rho, kappa and eq. (35) recovered within the reported
 // confidence intervals (with a coverage check over many seeds), and every error path.
 
-#include "quadftc/identification.hpp"
+#include "quadftc/tools/identification.hpp"
 
 #include <cmath>
 #include <fstream>

@@ -14,9 +14,7 @@ quadftc_strict_warnings(quadftc_bench_host)
 
 # The closed-loop exp1 run in float on the host, printed in the format of the M7 image so
 # scripts/m7.sh can compare the two.
-if(EXISTS ${PROJECT_SOURCE_DIR}/include/quadftc/sim/closed_loop.hpp)
-  add_executable(quadftc_exp1_host exp1_host.cpp)
-  target_include_directories(quadftc_exp1_host PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../m7)
-  target_link_libraries(quadftc_exp1_host PRIVATE quadftc::quadftc)
-  quadftc_strict_warnings(quadftc_exp1_host)
-endif()
+add_executable(quadftc_exp1_host exp1_host.cpp)
+target_include_directories(quadftc_exp1_host PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../m7)
+target_link_libraries(quadftc_exp1_host PRIVATE quadftc::sim)
+quadftc_strict_warnings(quadftc_exp1_host)

@@ -28,9 +28,8 @@ endfunction()
 
 quadftc_m7_image(quadftc_m7_bench bench_main.cpp kernels.cpp)
 quadftc_m7_image(quadftc_m7_trace trace_main.cpp kernels.cpp)
-if(EXISTS ${PROJECT_SOURCE_DIR}/include/quadftc/sim/closed_loop.hpp)
-  quadftc_m7_image(quadftc_m7_exp1 exp1_main.cpp)
-endif()
+quadftc_m7_image(quadftc_m7_exp1 exp1_main.cpp)
+target_link_libraries(quadftc_m7_exp1 PRIVATE quadftc::sim)
 
 # Every public header compiles alone for the M7, strict warnings included. A header that
 # is desktop-only by design says so with the marker `quadftc: host-only` in its first lines.
@@ -56,10 +55,6 @@ add_library(quadftc_m7_headers OBJECT ${m7_header_sources})
 target_link_libraries(quadftc_m7_headers PRIVATE quadftc::quadftc)
 quadftc_strict_warnings(quadftc_m7_headers)
 
-# The STM32F722 firmware example is built with the same toolchain.
-if(EXISTS ${PROJECT_SOURCE_DIR}/examples/stm32f722/CMakeLists.txt)
-  add_subdirectory(${PROJECT_SOURCE_DIR}/examples/stm32f722 ${CMAKE_BINARY_DIR}/examples/stm32f722)
-endif()
 
 # ctest: run the images under QEMU (exit status 0 from semihosting SYS_EXIT = pass).
 if(QUADFTC_QEMU_ARM)
@@ -68,8 +63,6 @@ if(QUADFTC_QEMU_ARM)
       -semihosting-config enable=on,target=native -kernel)
   add_test(NAME m7_bench COMMAND ${QUADFTC_QEMU_ARM} ${qemu_args} $<TARGET_FILE:quadftc_m7_bench>)
   set_tests_properties(m7_bench PROPERTIES TIMEOUT 120 PASS_REGULAR_EXPRESSION "\"kernel\": \"quat_multiply\"")
-  if(TARGET quadftc_m7_exp1)
-    add_test(NAME m7_exp1 COMMAND ${QUADFTC_QEMU_ARM} ${qemu_args} $<TARGET_FILE:quadftc_m7_exp1>)
-    set_tests_properties(m7_exp1 PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "\"diverged\": false")
-  endif()
+  add_test(NAME m7_exp1 COMMAND ${QUADFTC_QEMU_ARM} ${qemu_args} $<TARGET_FILE:quadftc_m7_exp1>)
+  set_tests_properties(m7_exp1 PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "\"diverged\": false")
 endif()

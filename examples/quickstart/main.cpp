@@ -1,6 +1,6 @@
 // quadftc in a few lines: build the 1 kHz attitude loop of the paper's testbed from the
 // presets and run it on IMU samples. The same code, with float and the MCU's drivers
-// around it, is the control step of examples/stm32f722/.
+// around it, is the control step of firmware/stm32f722/.
 //
 // This program feeds the loop a level vehicle at rest for 0.1 s and prints the rotor
 // commands: hover speed sqrt(m g / (4 rho)) on every rotor, about 12,040 rpm.

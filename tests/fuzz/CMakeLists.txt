@@ -13,7 +13,7 @@ file(GLOB quadftc_fuzz_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuz
 foreach(src IN LISTS quadftc_fuzz_sources)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE quadftc::quadftc)
+  target_link_libraries(${name} PRIVATE quadftc::quadftc quadftc::sim quadftc::tools)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   # Contract asserts stay on whatever the build type: a failed QUADFTC_ASSERT is a bug.
   target_compile_definitions(${name} PRIVATE QUADFTC_ENABLE_ASSERTS)

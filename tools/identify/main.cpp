@@ -8,7 +8,7 @@
 #include <cstdlib>
 #include <string>
 
-#include "quadftc/identification.hpp"
+#include "quadftc/tools/identification.hpp"
 
 namespace {
 

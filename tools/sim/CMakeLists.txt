@@ -1,7 +1,7 @@
-# quadftc-sim: the closed-loop simulation CLI (issue #4). Scenarios, plant and metrics live
-# in include/quadftc/sim/; this target only parses arguments and writes files.
+# quadftc-sim: the closed-loop simulation CLI. Scenarios, plant and metrics live
+# in sim/sim/include/quadftc/sim/ (quadftc::sim); this target only parses arguments and writes files.
 add_executable(quadftc-sim main.cpp)
-target_link_libraries(quadftc-sim PRIVATE quadftc::quadftc)
+target_link_libraries(quadftc-sim PRIVATE quadftc::sim)
 quadftc_strict_warnings(quadftc-sim)
 
 if(QUADFTC_BUILD_TESTS)

@@ -8,7 +8,7 @@
 //   quadftc-sim --list
 //
 // Writes DIR/timeseries.csv and DIR/metrics.json. Everything that simulates lives in
-// include/quadftc/sim/; this file parses arguments and formats output.
+// sim/sim/include/quadftc/sim/; this file parses arguments and formats output.
 
 #include <sys/stat.h>
 

@@ -1,6 +1,6 @@
 # quadftc-identify: thrust-stand identification of rho, kappa and the PWM map (docs/identification.md).
 add_executable(quadftc-identify main.cpp)
-target_link_libraries(quadftc-identify PRIVATE quadftc::quadftc)
+target_link_libraries(quadftc-identify PRIVATE quadftc::tools)
 quadftc_strict_warnings(quadftc-identify)
 
 if(QUADFTC_BUILD_TESTS)

@@ -1,0 +1,8 @@
+# Desktop command-line tools: each tools/<name>/ with a CMakeLists.txt is one tool.
+file(GLOB quadftc_tool_dirs LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(dir IN LISTS quadftc_tool_dirs)
+  get_filename_component(name ${dir} NAME)
+  if(IS_DIRECTORY ${dir} AND EXISTS ${dir}/CMakeLists.txt)
+    add_subdirectory(${name})
+  endif()
+endforeach()
