@@ -37,8 +37,12 @@ quadftc::ArmingConfig<Scalar> config(Input& in) {
     c.crash_time_s = in.scalar<Scalar>(Scalar(0), Scalar(0.5));
     c.max_dt_s = in.scalar<Scalar>(Scalar(0), Scalar(0.2));
   }
-  // Short holds keep the interesting states reachable within a fuzz input.
-  if (in.flag()) c.esc_hold_s = Scalar(2);
+  // The shortest hold and longest counted step keep arming reachable in a short input
+  // (2 s in 20 updates).
+  if (in.flag()) {
+    c.esc_hold_s = Scalar(2);
+    c.max_dt_s = Scalar(0.1);
+  }
   return c;
 }
 
@@ -84,9 +88,12 @@ void drive(Input& in, const Esc& esc) {
     x.step_status = static_cast<quadftc::Status>((sw & 0x40U) != 0U ? in.u32() : 0u);
     const std::uint8_t fs = in.byte();
     x.failsafe = fs < 200U ? quadftc::FailsafeAction::none : static_cast<quadftc::FailsafeAction>(fs % 4U);
-    x.tilt_cos = in.scalar<Scalar>(Scalar(0.8), Scalar(1));
-    // Mostly 20 ms steps (quick to reach the hold's end), sometimes anything.
-    x.dt_s = (in.byte() % 8U) != 0U ? Scalar(0.02) : in.scalar<Scalar>(Scalar(0), Scalar(0.05));
+    // One byte per value most of the time, so that a short input covers many updates.
+    const std::uint8_t t = in.byte();
+    x.tilt_cos = t < 240U ? Scalar(0.8) + Scalar(0.2) * static_cast<Scalar>(t) / Scalar(239)
+                          : in.scalar<Scalar>(Scalar(-1), Scalar(1));
+    // Mostly the longest counted step (quick to reach the hold's end), sometimes anything.
+    x.dt_s = (in.byte() % 8U) != 0U ? Scalar(0.1) : in.scalar<Scalar>(Scalar(0), Scalar(0.2));
     const quadftc::ArmingOutput<Scalar> o = m.update(x);
 
     if (valid && x.dt_s > Scalar(0) && std::isfinite(x.dt_s)) elapsed += x.dt_s < cfg.max_dt_s ? x.dt_s : cfg.max_dt_s;
@@ -97,6 +104,10 @@ void drive(Input& in, const Esc& esc) {
     QUADFTC_FUZZ_CHECK(o.motors_on || o.collective_scale == Scalar(0));
     QUADFTC_FUZZ_CHECK(o.motors_on == (o.state == quadftc::ArmState::ramp || o.state == quadftc::ArmState::armed ||
                                        o.state == quadftc::ArmState::landing));
+#ifdef QUADFTC_FUZZ_TRACE
+    std::fprintf(stderr, "step %d state %d on %d scale %g refusal %d\n", step, static_cast<int>(o.state),
+                 static_cast<int>(o.motors_on), static_cast<double>(o.collective_scale), static_cast<int>(o.refusal));
+#endif
     if (o.motors_on && !on) {  // turned on: every condition held on this update
       QUADFTC_FUZZ_CHECK(valid && o.armed_now && edge && !x.disarm_request);
       QUADFTC_FUZZ_CHECK(quadftc::is_ok(x.loop_config));
@@ -112,7 +123,10 @@ void drive(Input& in, const Esc& esc) {
     on = o.motors_on;
 
     std::array<Scalar, 4> speed{};
-    for (auto& s : speed) s = in.flag() ? hover_rpm : in.scalar<Scalar>(Scalar(0), Scalar(14000));
+    for (auto& s : speed) {
+      const std::uint8_t b = in.byte();
+      s = b == 255U ? in.scalar<Scalar>(Scalar(0), Scalar(14000)) : hover_rpm * static_cast<Scalar>(b) / Scalar(127);
+    }
     const auto words = quadftc::esc_words(esc, o, speed, Scalar(0));
     for (std::uint32_t w : words) QUADFTC_FUZZ_CHECK(word_in_range(esc, w, o.motors_on));
   }
