@@ -2,7 +2,7 @@
 // 0x0000, stuck words, temperature out of range and non-finite, missed data-ready,
 // identity check), the hold -> escalation -> disarm ladder at the configured counts, the
 // recovery after good samples, and rejected configurations. Counts are from the default
-// policy: hold 3, land after that, disarm after 500, stuck at 50, recover after 1000.
+// policy: hold 3, land after that, disarm after 4000, stuck at 50, recover after 1000.
 
 #include "quadftc/failsafe.hpp"
 
@@ -73,13 +73,13 @@ TYPED_TEST(FailsafeTest, StuckAfterFiftyIdenticalSamples) {
 }
 
 TYPED_TEST(FailsafeTest, HoldThenLandThenDisarm) {
-  // Bad samples 1-3: hold; 4-500: land (the escalation); 501 on: disarm.
+  // Bad samples 1-3: hold; 4-4000: land (the escalation); 4001 on: disarm.
   for (int i = 1; i <= 3; ++i) {
     const auto v = this->f.sample(this->live(), TypeParam(30), false);
     EXPECT_EQ(v.action, FailsafeAction::hold) << i;
     EXPECT_EQ(v.bad_in_row, i);
   }
-  for (int i = 4; i <= 500; ++i) {
+  for (int i = 4; i <= 4000; ++i) {
     ASSERT_EQ(this->f.missed_deadline().action, FailsafeAction::land) << i;
   }
   EXPECT_EQ(this->f.missed_deadline().action, FailsafeAction::disarm);

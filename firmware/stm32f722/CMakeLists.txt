@@ -1,21 +1,46 @@
 # STM32F722RET6 firmware example, cross-compiled with the m7 toolchain (cmake --preset m7;
-# the host build skips this directory). Produces quadftc_stm32f722.elf and .bin and prints
-# arm-none-eabi-size. Flash the .bin at 0x08000000 (st-flash, STM32CubeProgrammer, ...).
+# the host build skips this directory). One image per ESC protocol, each an .elf (+ .bin
+# and .map) in build/m7/firmware/stm32f722/, with arm-none-eabi-size printed after the link:
+#   quadftc_stm32f722_pwm         1-2 ms PWM at 400 Hz
+#   quadftc_stm32f722_oneshot125  OneShot125 at 2 kHz
+#   quadftc_stm32f722_multishot   Multishot at 4 kHz, the paper's eq. (35) calibration
+#   quadftc_stm32f722_dshot300    DShot300 by timer DMA
+#   quadftc_stm32f722_dshot600    DShot600 by timer DMA
+#   quadftc_stm32f722             the Multishot image under the historical name
+# Flash the .bin at 0x08000000 or the .elf by address (README.md: OpenOCD, st-flash,
+# STM32CubeProgrammer).
 
-add_executable(quadftc_stm32f722
-  startup.cpp board.cpp peripherals.cpp mpu9250.cpp flight_control.cpp log_line.cpp main.cpp)
-set_target_properties(quadftc_stm32f722 PROPERTIES SUFFIX ".elf"
-  LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/stm32f722.ld)
-target_link_libraries(quadftc_stm32f722 PRIVATE quadftc::quadftc)
-target_link_options(quadftc_stm32f722 PRIVATE
-  -T${CMAKE_CURRENT_SOURCE_DIR}/stm32f722.ld
-  -Wl,-Map=$<TARGET_FILE_DIR:quadftc_stm32f722>/quadftc_stm32f722.map)
-quadftc_strict_warnings(quadftc_stm32f722)
-add_custom_command(TARGET quadftc_stm32f722 POST_BUILD
-  COMMAND ${CMAKE_OBJCOPY} -O binary $<TARGET_FILE:quadftc_stm32f722>
-          $<TARGET_FILE_DIR:quadftc_stm32f722>/quadftc_stm32f722.bin
-  COMMAND ${CMAKE_SIZE} $<TARGET_FILE:quadftc_stm32f722>
-  VERBATIM)
+# Everything that does not depend on the protocol, compiled once.
+add_library(quadftc_stm32f722_common OBJECT
+  startup.cpp board.cpp peripherals.cpp mpu9250.cpp flight_control.cpp log_line.cpp)
+target_link_libraries(quadftc_stm32f722_common PUBLIC quadftc::quadftc)
+quadftc_strict_warnings(quadftc_stm32f722_common)
+
+function(quadftc_stm32f722_image name protocol)
+  add_executable(${name} main.cpp esc_output.cpp $<TARGET_OBJECTS:quadftc_stm32f722_common>)
+  target_compile_definitions(${name} PRIVATE FW_ESC_PROTOCOL=${protocol})
+  set_target_properties(${name} PROPERTIES SUFFIX ".elf"
+    LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/stm32f722.ld)
+  target_link_libraries(${name} PRIVATE quadftc::quadftc)
+  target_link_options(${name} PRIVATE
+    -T${CMAKE_CURRENT_SOURCE_DIR}/stm32f722.ld
+    -Wl,-Map=$<TARGET_FILE_DIR:${name}>/${name}.map)
+  quadftc_strict_warnings(${name})
+  add_custom_command(TARGET ${name} POST_BUILD
+    COMMAND ${CMAKE_OBJCOPY} -O binary $<TARGET_FILE:${name}> $<TARGET_FILE_DIR:${name}>/${name}.bin
+    COMMAND ${CMAKE_SIZE} $<TARGET_FILE:${name}>
+    VERBATIM)
+endfunction()
+
+foreach(protocol pwm oneshot125 multishot dshot300 dshot600)
+  quadftc_stm32f722_image(quadftc_stm32f722_${protocol} ${protocol})
+endforeach()
+quadftc_stm32f722_image(quadftc_stm32f722 multishot)
+
+# Builds every image at once: cmake --build --preset m7 --target quadftc_stm32f722_all
+add_custom_target(quadftc_stm32f722_all DEPENDS
+  quadftc_stm32f722_pwm quadftc_stm32f722_oneshot125 quadftc_stm32f722_multishot
+  quadftc_stm32f722_dshot300 quadftc_stm32f722_dshot600 quadftc_stm32f722)
 
 # The one-call variant of the control step (loop.step(), whole-step timing) must keep
 # compiling too.

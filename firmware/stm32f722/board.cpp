@@ -100,4 +100,9 @@ void cycle_counter_init() noexcept {
   reg(stm32::dwt::ctrl) = reg(stm32::dwt::ctrl) | stm32::dwt::cycle_counter_enable;
 }
 
+void debug_freeze_timers() noexcept {
+  reg(stm32::dbgmcu::apb1_fz) =
+      reg(stm32::dbgmcu::apb1_fz) | stm32::dbgmcu::tim3_stop | stm32::dbgmcu::tim6_stop | stm32::dbgmcu::iwdg_stop;
+}
+
 }  // namespace board

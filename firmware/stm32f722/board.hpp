@@ -29,6 +29,11 @@ void caches_enable() noexcept;
 void cycle_counter_init() noexcept;
 [[nodiscard]] inline std::uint32_t cycles() noexcept { return stm32::reg(stm32::dwt::cyccnt); }
 
+/// TIM3, TIM6 and the IWDG stop while a debugger halts the core (DBGMCU_APB1_FZ): a
+/// breakpoint freezes the ESC timer, so no new pulse or DShot frame goes out (the line
+/// keeps the level it had), and the watchdog does not reset the halted board.
+void debug_freeze_timers() noexcept;
+
 /// Interrupts off/on around the few words the ISR and the main loop share.
 inline void interrupts_off() noexcept { __asm volatile("cpsid i" ::: "memory"); }
 inline void interrupts_on() noexcept { __asm volatile("cpsie i" ::: "memory"); }

@@ -58,9 +58,11 @@ Vec3<float> body_from_chip(const std::int16_t (&v)[3], float scale) noexcept {
 
 void init() noexcept { static_cast<void>(loop.reset()); }
 
-std::uint32_t idle_ticks() noexcept {
-  return loop.rotor_output().command(vehicle.rotor_speed_min * vehicle.rotor_speed_min).compare_ticks;
-}
+std::uint32_t loop_status() noexcept { return quadftc::bits(loop.status()); }
+
+float idle_speed_rpm() noexcept { return vehicle.rotor_speed_min; }
+
+void reset_controller() noexcept { loop.controller().reset(); }
 
 [[gnu::section(".itcm_text.flight_control_step")]] Output step(const mpu9250::RawSample& raw) noexcept {
   Output out{};
@@ -91,8 +93,9 @@ std::uint32_t idle_ticks() noexcept {
   const quadftc::StepResult<float> r = loop.step(imu, level, dt_s, 0.0f, 0.0f, lap);
 #endif
 
-  for (unsigned s = 0; s < 4; ++s) out.compare_ticks[s] = r.compare_ticks[s];
+  for (int s = 0; s < 4; ++s) out.speed_rpm[s] = r.speed(s);
   out.attitude = loop.filter().attitude();
+  out.tilt_cos = quadftc::r33(out.attitude);
   out.status = quadftc::bits(r.status);
   return out;
 }

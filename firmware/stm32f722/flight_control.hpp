@@ -1,7 +1,8 @@
 #pragma once
-// The 1 kHz control step of the example, as one function: MPU-9250 sample in, four ESC
-// compare values out. Everything quadftc does per step happens inside step(), which the
-// linker script places in ITCM RAM with the rest of quadftc's code.
+// The 1 kHz control step of the example, as one function: MPU-9250 sample in, four rotor
+// speeds out (the ESC stage, esc_output.hpp, turns them into its protocol's words). Everything
+// quadftc does per step happens inside step(), which the linker script places in ITCM RAM
+// with the rest of quadftc's code.
 
 #include <cstdint>
 
@@ -22,17 +23,25 @@ struct StageCycles {
 };
 
 struct Output {
-  std::uint32_t compare_ticks[4];  ///< TIM3 CCR1..CCR4 at 108 MHz
-  std::uint32_t status;            ///< quadftc::Status bits of every stage, OR-ed
-  quadftc::Quat<float> attitude;   ///< filter estimate, body to NED
+  float speed_rpm[4];             ///< rotor speeds, clamped to the rotor limits
+  std::uint32_t status;           ///< quadftc::Status bits of every stage, OR-ed
+  quadftc::Quat<float> attitude;  ///< filter estimate, body to NED
+  float tilt_cos;                 ///< R33 of the attitude: 1 level, 0 on the side
   StageCycles cycles;
 };
 
 /// Builds the controller from the presets; the filter starts level.
 void init() noexcept;
 
-/// Compare value of the lowest rotor speed, for the outputs before the loop starts.
-[[nodiscard]] std::uint32_t idle_ticks() noexcept;
+/// AttitudeLoop::status(): Status::ok unless a stage rejected its configuration.
+[[nodiscard]] std::uint32_t loop_status() noexcept;
+
+/// The lowest rotor speed (the idle of the arming ramp).
+[[nodiscard]] float idle_speed_rpm() noexcept;
+
+/// Clears the controller's memory (estimates, integrators); called when the vehicle arms,
+/// since nothing the adaptation learned while the motors were stopped is true.
+void reset_controller() noexcept;
 
 /// One control step from one raw IMU sample. Runs in the timer interrupt.
 [[nodiscard]] Output step(const mpu9250::RawSample& raw) noexcept;

@@ -17,6 +17,6 @@ class LogLine {
 
  private:
   void put(char c) noexcept;
-  char buffer_[200] = {};
+  char buffer_[400] = {};
   std::size_t length_ = 0;
 };

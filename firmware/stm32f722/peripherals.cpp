@@ -18,37 +18,6 @@ void set_alternate(stm32::Address port, unsigned pin, std::uint32_t af) noexcept
 
 }  // namespace
 
-namespace pwm {
-
-void init(std::uint32_t idle_ticks) noexcept {
-  reg(stm32::rcc::ahb1enr) = reg(stm32::rcc::ahb1enr) | stm32::rcc::gpioa_en | stm32::rcc::gpiob_en;
-  reg(stm32::rcc::apb1enr) = reg(stm32::rcc::apb1enr) | stm32::rcc::tim3_en;
-  stm32::read_back(stm32::rcc::apb1enr);
-
-  constexpr std::uint32_t af2_tim3 = 2u;
-  set_alternate(stm32::gpio::port_a, 6, af2_tim3);
-  set_alternate(stm32::gpio::port_a, 7, af2_tim3);
-  set_alternate(stm32::gpio::port_b, 0, af2_tim3);
-  set_alternate(stm32::gpio::port_b, 1, af2_tim3);
-
-  const stm32::Address t = stm32::tim::tim3;
-  reg(t + stm32::tim::psc) = 0u;  // 108 MHz
-  reg(t + stm32::tim::arr) = board::apb1_timer_hz / frame_hz - 1u;
-  reg(t + stm32::tim::ccmr1) = stm32::tim::pwm1_preload_low | stm32::tim::pwm1_preload_high;
-  reg(t + stm32::tim::ccmr2) = stm32::tim::pwm1_preload_low | stm32::tim::pwm1_preload_high;
-  for (unsigned ch = 0; ch < 4; ++ch) reg(t + stm32::tim::ccr1 + 4u * ch) = idle_ticks;
-  reg(t + stm32::tim::ccer) = stm32::bit(0) | stm32::bit(4) | stm32::bit(8) | stm32::bit(12);  // CCxE
-  reg(t + stm32::tim::cr1) = stm32::tim::auto_reload_preload;
-  reg(t + stm32::tim::egr) = stm32::tim::update_generation;  // load PSC, ARR and CCRx
-  reg(t + stm32::tim::cr1) = stm32::tim::auto_reload_preload | stm32::tim::counter_enable;
-}
-
-[[gnu::section(".itcm_text.pwm_write")]] void write(const std::uint32_t (&compare_ticks)[4]) noexcept {
-  for (unsigned ch = 0; ch < 4; ++ch) reg(stm32::tim::tim3 + stm32::tim::ccr1 + 4u * ch) = compare_ticks[ch];
-}
-
-}  // namespace pwm
-
 namespace control_timer {
 
 void init(std::uint32_t rate_hz, std::uint32_t priority) noexcept {
@@ -77,6 +46,26 @@ void init(std::uint32_t rate_hz, std::uint32_t priority) noexcept {
 
 }  // namespace control_timer
 
+namespace watchdog {
+
+void start(std::uint32_t timeout_ms) noexcept {
+  // RM0431, IWDG "Configuring the IWDG when the window option is disabled": start (this also
+  // starts the LSI), unlock PR/RLR, prescaler /32 (PR = 3: 1 kHz from the 32 kHz LSI),
+  // reload, wait for the update flags, refresh.
+  reg(stm32::iwdg::kr) = stm32::iwdg::key_start;
+  reg(stm32::iwdg::kr) = stm32::iwdg::key_access;
+  reg(stm32::iwdg::pr) = 3u;
+  const std::uint32_t reload = timeout_ms > 4096u ? 4095u : timeout_ms == 0u ? 1u : timeout_ms - 1u;
+  reg(stm32::iwdg::rlr) = reload;
+  while ((reg(stm32::iwdg::sr) & stm32::iwdg::sr_busy) != 0u) {
+  }
+  reg(stm32::iwdg::kr) = stm32::iwdg::key_reload;
+}
+
+[[gnu::section(".itcm_text.watchdog_kick")]] void kick() noexcept { reg(stm32::iwdg::kr) = stm32::iwdg::key_reload; }
+
+}  // namespace watchdog
+
 namespace uart {
 
 void init() noexcept {
@@ -85,9 +74,17 @@ void init() noexcept {
   stm32::read_back(stm32::rcc::apb2enr);
   constexpr std::uint32_t af7_usart1 = 7u;
   set_alternate(stm32::gpio::port_a, 9, af7_usart1);
+  set_alternate(stm32::gpio::port_a, 10, af7_usart1);
   constexpr std::uint32_t baud = 115200u;
   reg(stm32::usart1::brr) = (board::apb2_hz + baud / 2u) / baud;  // oversampling by 16
-  reg(stm32::usart1::cr1) = stm32::usart1::tx_enable | stm32::usart1::enable;
+  reg(stm32::usart1::cr1) = stm32::usart1::tx_enable | stm32::usart1::rx_enable | stm32::usart1::enable;
+}
+
+int read() noexcept {
+  const std::uint32_t isr = reg(stm32::usart1::isr);
+  if ((isr & stm32::usart1::overrun) != 0u) reg(stm32::usart1::icr) = stm32::usart1::clear_errors;
+  if ((isr & stm32::usart1::rx_not_empty) == 0u) return -1;
+  return static_cast<int>(reg(stm32::usart1::rdr) & 0xFFu);
 }
 
 void write(const char* text) noexcept {

@@ -1,10 +1,19 @@
-// Reset entry and vector table of the STM32F722 example: FPU on, .itcm_text/.data copied,
-// .bss zeroed, static constructors, then firmware_main(). Written from RM0431 (vector table:
-// 16 system entries, then peripheral interrupts by position) and the Armv7-M ARM.
+// Reset entry, vector table and fault handlers of the STM32F722 example: FPU on,
+// .itcm_text/.data copied, .bss zeroed, static constructors, then firmware_main(). Written
+// from RM0431 ("Nested vectored interrupt controller (NVIC)": the vector table, 16 system
+// entries then the peripheral interrupts by position) and the Armv7-M ARM (exception
+// entry, the stack pointer).
+//
+// Every fault (NMI, HardFault, MemManage, BusFault, UsageFault) and every unexpected
+// interrupt goes to fault_entry: it first points the stack at the top of its region again
+// (a fault from a stack overflow leaves SP below DTCM, stm32f722.ld), then forces the ESC
+// lines low and stops the timers (esc_output::emergency_stop) and waits for the watchdog,
+// which resets the board into the ESC start-up hold.
 
 #include <cstdint>
 #include <initializer_list>
 
+#include "esc_output.hpp"
 #include "registers.hpp"
 
 extern "C" {
@@ -18,8 +27,10 @@ extern void (*const __init_array_start[])();
 extern void (*const __init_array_end[])();
 
 void reset_handler();
-void default_handler();
-void control_timer_handler();  // TIM6 update, main.cpp
+void fault_entry();
+[[noreturn]] void fault_stop();
+void imu_data_ready_handler();  // EXTI4, main.cpp
+void imu_deadline_handler();    // TIM6 update, main.cpp
 }
 
 [[noreturn]] void firmware_main();
@@ -52,10 +63,11 @@ struct Handlers {
 
 constexpr Handlers make_handlers() noexcept {
   Handlers h{};
-  for (Handler& e : h.entry) e = default_handler;
+  for (Handler& e : h.entry) e = fault_entry;  // NMI, faults and unexpected interrupts
   h.entry[0] = reset_handler;
   for (unsigned reserved : {7u, 8u, 9u, 10u, 13u}) h.entry[reserved - 1] = nullptr;
-  h.entry[system_vectors + stm32::nvic::tim6_dac_irq - 1] = control_timer_handler;
+  h.entry[system_vectors + stm32::nvic::exti4_irq - 1] = imu_data_ready_handler;
+  h.entry[system_vectors + stm32::nvic::tim6_dac_irq - 1] = imu_deadline_handler;
   return h;
 }
 
@@ -75,10 +87,18 @@ extern "C" void reset_handler() {
   start_runtime();
 }
 
-// Unexpected interrupt or fault: stop here with the outputs as they are; a watchdog (not
-// part of this example) would reset the board.
-extern "C" void default_handler() {
-  for (;;) {
+// No stack is trusted on entry: SP back to the top of the stack region, then C++.
+extern "C" [[gnu::naked]] void fault_entry() {
+  __asm volatile(
+      "movw r0, #:lower16:__stack_top\n"
+      "movt r0, #:upper16:__stack_top\n"
+      "msr msp, r0\n"
+      "b fault_stop\n");
+}
+
+extern "C" [[noreturn]] void fault_stop() {
+  esc_output::emergency_stop();
+  for (;;) {  // the IWDG (when started) resets the board
   }
 }
 

@@ -9,8 +9,13 @@
  *   and Eigen function the compiler kept out of line, and libm's sqrtf (its errno path).
  *   quadftc's constructors, the singular-allocation fallback and the log's trigonometry
  *   stay in flash (.text_cold, .text).
- * - .data, .bss and the stack live in DTCM: the controller and filter state are accessed
- *   without wait states and never through the D-cache.
+ * - The stack, .data and .bss live in DTCM: the controller and filter state are accessed
+ *   without wait states and never through the D-cache. The stack comes first, at the
+ *   bottom of DTCM (0x20000000 up to __stack_top), and grows down towards 0x20000000: an
+ *   overflow leaves DTCM for the reserved addresses below it and faults (bus error) instead
+ *   of running into .data/.bss, where it would silently corrupt the controller state.
+ * - The DShot DMA buffer is in SRAM1 (.dma_bss), whole 32-byte cache lines: the firmware
+ *   cleans them from the D-cache before each transfer.
  * - Everything else (start-up, the UART log) runs from flash through the ART/I-cache. */
 
 MEMORY
@@ -71,6 +76,14 @@ SECTIONS
     *(.ARM.exidx* .gnu.linkonce.armexidx.*)
   } > FLASH
 
+  /* First in DTCM: an overflow runs below 0x20000000, not into .data/.bss. */
+  .stack (NOLOAD) : ALIGN(8)
+  {
+    __stack_bottom = .;
+    . += STACK_BYTES;
+    __stack_top = .;
+  } > DTCM
+
   .data : ALIGN(4)
   {
     __data_start = .;
@@ -88,9 +101,9 @@ SECTIONS
     __bss_end = .;
   } > DTCM
 
-  .stack (NOLOAD) : ALIGN(8)
+  .dma_bss (NOLOAD) : ALIGN(32)
   {
-    . += STACK_BYTES;
-    __stack_top = .;
-  } > DTCM
+    *(.dma_bss .dma_bss.*)
+    . = ALIGN(32);
+  } > SRAM
 }

@@ -63,7 +63,9 @@ template <typename Scalar>
 struct FailsafeConfig {
   std::uint16_t hold_max_samples = 3u;        ///< bad samples in a row answered with hold
   FailsafeAction escalation = FailsafeAction::land;  ///< after the hold: land or disarm
-  std::uint16_t disarm_after_samples = 500u;  ///< bad samples in a row after which: disarm
+  /// Bad samples in a row after which: disarm. Longer than the arming machine's land_s
+  /// (3 s at 1 kHz by default), so that a landing the escalation started can finish.
+  std::uint16_t disarm_after_samples = 4000u;
   std::uint16_t stuck_samples = 50u;          ///< identical samples in a row that count as stuck (>= 2)
   std::uint16_t recover_samples = 1000u;      ///< good samples in a row that clear a latched escalation
   Scalar temperature_min_c = Scalar(-40);     ///< plausible die temperature range
