@@ -319,13 +319,15 @@ extern "C" [[gnu::section(".itcm_text.imu_data_ready_handler")]] void imu_data_r
 // the outputs follow the failsafe (hold the last words, ramp down, or stop).
 extern "C" [[gnu::section(".itcm_text.imu_deadline_handler")]] void imu_deadline_handler() {
   control_timer::acknowledge();
+  // Every tick: the watchdog then proves that the control interrupts run (a handler stuck
+  // at this priority blocks both), even while the sensor is silent.
+  watchdog::kick();
   if (board::cycles() - control.last_sample_cycles <= deadline_cycles) return;
   Telemetry& t = telemetry;
   const quadftc::FailsafeVerdict v = failsafe.missed_deadline();
   ++t.deadline_misses;
   t.faults |= static_cast<std::uint32_t>(v.faults);
   drive_outputs(v.action, 1.0f / static_cast<float>(flight_control::rate_hz), t);
-  watchdog::kick();
   published_steps.store(t.steps, std::memory_order_relaxed);
 }
 
