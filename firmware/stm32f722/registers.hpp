@@ -178,16 +178,13 @@ constexpr Address imr = base + 0x00u, rtsr = base + 0x08u, pr = base + 0x14u;
 }  // namespace exti
 
 // Armv7-M ARM, "System Control Block" and "Cache and branch predictor maintenance
-// operations": VTOR, CCR, SHCSR, CCSIDR, CSSELR, CPACR, ICIALLU, DCCMVAC, DCISW.
+// operations": VTOR, CCR, CCSIDR, CSSELR, CPACR, ICIALLU, DCCMVAC, DCISW.
 namespace scb {
 constexpr Address vtor = 0xE000ED08u;
 constexpr Address ccr = 0xE000ED14u;
-constexpr Address shcsr = 0xE000ED24u;
 constexpr Address ccsidr = 0xE000ED80u, csselr = 0xE000ED84u, cpacr = 0xE000ED88u;
 constexpr Address iciallu = 0xE000EF50u, dccmvac = 0xE000EF68u, dcisw = 0xE000EF60u;
 constexpr std::uint32_t dcache_en = bit(16), icache_en = bit(17);
-// SHCSR: MemManage, BusFault, UsageFault enabled as their own exceptions
-constexpr std::uint32_t mem_fault_en = bit(16), bus_fault_en = bit(17), usage_fault_en = bit(18);
 constexpr std::uint32_t dcache_line_bytes = 32u;
 }  // namespace scb
 
@@ -199,7 +196,6 @@ constexpr Address iser0 = 0xE000E100u;
 constexpr Address icer0 = 0xE000E180u;
 constexpr Address ipr0 = 0xE000E400u;
 constexpr unsigned exti4_irq = 10;
-constexpr unsigned dma1_stream2_irq = 13;
 constexpr unsigned tim6_dac_irq = 54;
 }  // namespace nvic
 
