@@ -37,11 +37,13 @@ quadftc::ArmingConfig<Scalar> config(Input& in) {
     c.crash_time_s = in.scalar<Scalar>(Scalar(0), Scalar(0.5));
     c.max_dt_s = in.scalar<Scalar>(Scalar(0), Scalar(0.2));
   }
-  // The shortest hold and longest counted step keep arming reachable in a short input
-  // (2 s in 20 updates).
+  // The shortest hold, the longest counted step and short ramps keep every state reachable
+  // in a short input (the hold's 2 s in 20 updates, ramp and landing in 2-3).
   if (in.flag()) {
     c.esc_hold_s = Scalar(2);
     c.max_dt_s = Scalar(0.1);
+    c.ramp_s = Scalar(0.2);
+    c.land_s = Scalar(0.3);
   }
   return c;
 }
@@ -86,14 +88,19 @@ void drive(Input& in, const Esc& esc) {
     x.disarm_request = (sw & 0x0EU) == 0x0EU;  // rare
     x.loop_config = (sw & 0x30U) == 0x30U ? quadftc::Status::bad_params : quadftc::Status::ok;
     x.step_status = static_cast<quadftc::Status>((sw & 0x40U) != 0U ? in.u32() : 0u);
-    const std::uint8_t fs = in.byte();
-    x.failsafe = fs < 200U ? quadftc::FailsafeAction::none : static_cast<quadftc::FailsafeAction>(fs % 4U);
-    // One byte per value most of the time, so that a short input covers many updates.
+    // Bit 7: a failsafe byte follows. Three bytes per update most of the time, so that a
+    // short input covers many updates.
+    x.failsafe = (sw & 0x80U) != 0U ? static_cast<quadftc::FailsafeAction>(in.byte() % 4U)
+                                    : quadftc::FailsafeAction::none;
     const std::uint8_t t = in.byte();
-    x.tilt_cos = t < 240U ? Scalar(0.8) + Scalar(0.2) * static_cast<Scalar>(t) / Scalar(239)
-                          : in.scalar<Scalar>(Scalar(-1), Scalar(1));
-    // Mostly the longest counted step (quick to reach the hold's end), sometimes anything.
-    x.dt_s = (in.byte() % 8U) != 0U ? Scalar(0.1) : in.scalar<Scalar>(Scalar(0), Scalar(0.2));
+    // Half level (within 8 deg), the rest from 73 deg to level, sometimes anything.
+    x.tilt_cos = t < 128U   ? Scalar(1) - Scalar(0.01) * static_cast<Scalar>(t) / Scalar(127)
+                 : t < 240U ? Scalar(0.3) + Scalar(0.7) * static_cast<Scalar>(t - 128U) / Scalar(111)
+                            : in.scalar<Scalar>(Scalar(-1), Scalar(1));
+    // One byte: the four speeds (a spread around a level; 255: four arbitrary ones) and the
+    // dt (mostly the longest counted step, quick to reach the hold's end; 0: anything).
+    const std::uint8_t b = in.byte();
+    x.dt_s = b != 0U ? Scalar(0.1) : in.scalar<Scalar>(Scalar(0), Scalar(0.2));
     const quadftc::ArmingOutput<Scalar> o = m.update(x);
 
     if (valid && x.dt_s > Scalar(0) && std::isfinite(x.dt_s)) elapsed += x.dt_s < cfg.max_dt_s ? x.dt_s : cfg.max_dt_s;
@@ -123,9 +130,9 @@ void drive(Input& in, const Esc& esc) {
     on = o.motors_on;
 
     std::array<Scalar, 4> speed{};
-    for (auto& s : speed) {
-      const std::uint8_t b = in.byte();
-      s = b == 255U ? in.scalar<Scalar>(Scalar(0), Scalar(14000)) : hover_rpm * static_cast<Scalar>(b) / Scalar(127);
+    for (std::size_t r = 0; r < 4; ++r) {
+      speed[r] = b == 255U ? in.scalar<Scalar>(Scalar(0), Scalar(14000))
+                           : hover_rpm * static_cast<Scalar>(b) / Scalar(127) + Scalar(500) * static_cast<Scalar>(r);
     }
     const auto words = quadftc::esc_words(esc, o, speed, Scalar(0));
     for (std::uint32_t w : words) QUADFTC_FUZZ_CHECK(word_in_range(esc, w, o.motors_on));
