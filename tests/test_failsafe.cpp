@@ -1,13 +1,19 @@
 // Tests of failsafe.hpp: each IMU fault detected (failed transfer, dead bus 0xFFFF and
 // 0x0000, stuck words, temperature out of range and non-finite, missed data-ready,
 // identity check), the hold -> escalation -> disarm ladder at the configured counts, the
-// recovery after good samples, and rejected configurations. Counts are from the default
+// recovery after good samples, rejected configurations, and the chain failsafe -> arming ->
+// DShot words for a sensor that dies while armed. Counts are from the default
 // policy: hold 3, land after that, disarm after 4000, stuck at 50, recover after 1000.
 
 #include "quadftc/failsafe.hpp"
 
+#include <array>
 #include <cstdint>
 #include <limits>
+#include <utility>
+
+#include "quadftc/arming.hpp"
+#include "quadftc/esc_protocol.hpp"
 
 #include "test_support.hpp"
 
@@ -137,6 +143,76 @@ TYPED_TEST(FailsafeTest, RejectedConfigurationsDisarm) {
   const ImuFailsafe<S> m(c);
   EXPECT_EQ(m.status(), Status::bad_params);
   EXPECT_EQ(m.current(), FailsafeAction::disarm);
+}
+
+}  // namespace
+
+// The three output-side headers as a firmware chains them (firmware/stm32f722/main.cpp):
+// failsafe verdict -> arming machine -> DShot words. Armed at 6989.5 rpm (throttle 1046,
+// frame 0x82C6, test_esc_protocol.cpp), the sensor dies (every word 0xFFFF): three held
+// updates with the same frame, then a 3 s landing from the last good speed down to idle,
+// then the zero frame; the recovered sensor needs 1000 good samples and a new request.
+
+namespace {
+
+TEST(FailsafeChain, DeadBusWhileArmedHoldsLandsThenStops) {
+  using quadftc::ArmState;
+  quadftc::ImuFailsafe<float> fs{};
+  quadftc::ArmingStateMachine<float> arm{};
+  const quadftc::DshotEsc<float> esc(
+      quadftc::esc_presets::dshot<float>(quadftc::EscProtocol::dshot600, 108e6f, 14000.0f));
+  const std::array<float, 4> last_good{6989.5f, 6989.5f, 6989.5f, 6989.5f};
+  quadftc::ImuFailsafe<float>::RawWords live{};
+  quadftc::ImuFailsafe<float>::RawWords dead;
+  dead.fill(0xFFFFu);
+  std::uint16_t n = 0;
+  quadftc::ArmingInputs<float> in{};
+  in.dt_s = 0.001f;
+  auto update = [&](bool sensor_alive) {
+    ++n;
+    live[0] = n;  // a live sample changes every time
+    live[2] = 2048u;
+    const quadftc::FailsafeVerdict v = fs.sample(sensor_alive ? live : dead, 30.0f, true);
+    in.failsafe = v.action;
+    const quadftc::ArmingOutput<float> o = arm.update(in);
+    return std::make_pair(o, quadftc::esc_words(esc, o, last_good, 0.0f));
+  };
+  for (int i = 0; i < 3010; ++i) static_cast<void>(update(true));  // ESC hold
+  in.arm_request = true;
+  for (int i = 0; i < 1100; ++i) static_cast<void>(update(true));  // ramp, then armed
+  auto r = update(true);
+  ASSERT_EQ(r.first.state, ArmState::armed);
+  EXPECT_EQ(r.second[0], 0x82C6u);
+
+  for (int i = 1; i <= 3; ++i) {  // hold: the same frame
+    r = update(false);
+    EXPECT_EQ(r.first.state, ArmState::armed) << i;
+    EXPECT_EQ(r.second[0], 0x82C6u) << i;
+  }
+  r = update(false);  // fourth bad sample: landing starts at scale 1
+  EXPECT_EQ(r.first.state, ArmState::landing);
+  EXPECT_EQ(r.second[0], 0x82C6u);
+  for (int i = 0; i < 1500; ++i) r = update(false);
+  // 1.5 s into the 3 s landing: 0.5 x 6989.5 rpm -> 48 + 1999 x 3494.75 / 14000 = 547.0.
+  const unsigned throttle = r.second[1] >> 5u;
+  EXPECT_GE(throttle, 546u);
+  EXPECT_LE(throttle, 548u);
+  for (int i = 0; i < 1510; ++i) r = update(false);
+  EXPECT_EQ(r.first.state, ArmState::disarmed);
+  for (std::uint32_t w : r.second) EXPECT_EQ(w, 0u);
+
+  // Sensor back: the escalation clears after 1000 good samples; arming needs a new edge.
+  in.arm_request = false;
+  for (int i = 0; i < 998; ++i) r = update(true);
+  in.arm_request = true;
+  r = update(true);  // the 999th good sample: still latched
+  EXPECT_EQ(r.first.refusal, quadftc::ArmRefusal::failsafe);
+  in.arm_request = false;
+  r = update(true);  // the 1000th clears it
+  EXPECT_EQ(fs.current(), quadftc::FailsafeAction::none);
+  in.arm_request = true;
+  r = update(true);
+  EXPECT_EQ(r.first.state, ArmState::ramp);
 }
 
 }  // namespace
