@@ -44,7 +44,7 @@ add_library(quadftc::sim ALIAS quadftc_sim)
 set_target_properties(quadftc_sim PROPERTIES EXPORT_NAME sim)
 target_include_directories(quadftc_sim INTERFACE
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/sim/include>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/quadftc-sim>)
 target_link_libraries(quadftc_sim INTERFACE quadftc)
 
 add_library(quadftc_tools INTERFACE)
@@ -52,7 +52,7 @@ add_library(quadftc::tools ALIAS quadftc_tools)
 set_target_properties(quadftc_tools PROPERTIES EXPORT_NAME tools)
 target_include_directories(quadftc_tools INTERFACE
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/tools/include>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/quadftc-tools>)
 target_link_libraries(quadftc_tools INTERFACE quadftc)
 
 list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
@@ -82,6 +82,12 @@ endif()
 # The STM32F722 firmware example: only with the Cortex-M7 toolchain (cmake --preset m7).
 if(QUADFTC_CORTEX_M7)
   add_subdirectory(firmware/stm32f722)
+elseif(QUADFTC_TOP_LEVEL)
+  # Its sources with host flags, never built (EXCLUDE_FROM_ALL): they appear in
+  # compile_commands.json so scripts/lint.sh analyses the firmware too.
+  file(GLOB quadftc_firmware_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/firmware/stm32f722/*.cpp)
+  add_library(quadftc_firmware_host_lint OBJECT EXCLUDE_FROM_ALL ${quadftc_firmware_sources})
+  target_link_libraries(quadftc_firmware_host_lint PRIVATE quadftc::quadftc)
 endif()
 if(QUADFTC_BUILD_FUZZERS)
   add_subdirectory(tests/fuzz)
@@ -89,8 +95,13 @@ endif()
 
 if(QUADFTC_INSTALL)
   include(CMakePackageConfigHelpers)
+  # Installed as in the source tree, each part under its own include directory, so a
+  # consumer of quadftc::quadftc alone cannot reach the sim or tools headers
+  # (tests/consumer checks it). find_package(quadftc COMPONENTS sim tools) names the parts.
   install(TARGETS quadftc quadftc_sim quadftc_tools EXPORT quadftcTargets)
-  install(DIRECTORY include/ sim/include/ tools/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(DIRECTORY sim/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/quadftc-sim)
+  install(DIRECTORY tools/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/quadftc-tools)
   install(EXPORT quadftcTargets
     NAMESPACE quadftc::
     DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/quadftc)

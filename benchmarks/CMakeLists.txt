@@ -1,3 +1,1 @@
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/host/CMakeLists.txt)
-  add_subdirectory(host)
-endif()
+add_subdirectory(host)

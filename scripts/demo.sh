@@ -11,11 +11,6 @@ bash scripts/deps.sh core plot
 cmake -S . -B build/demo -DCMAKE_BUILD_TYPE=Release \
   -DQUADFTC_BUILD_TESTS=OFF -DQUADFTC_BUILD_BENCHMARKS=OFF -DQUADFTC_BUILD_EXAMPLES=ON >/dev/null
 
-if [[ -f scripts/reproduce.py ]]; then
-  cmake --build build/demo --target quadftc-sim -j "${QUADFTC_JOBS:-2}"
-  # Debian's python3 carries python3-matplotlib; another python3 on PATH may not.
-  /usr/bin/python3 scripts/reproduce.py build/demo/tools/sim/quadftc-sim "$out"
-else
-  cmake --build build/demo --target quadftc-madgwick-reference -j "${QUADFTC_JOBS:-2}"
-  build/demo/examples/madgwick_reference/quadftc-madgwick-reference
-fi
+cmake --build build/demo --target quadftc-sim -j "${QUADFTC_JOBS:-2}"
+# Debian's python3 carries python3-matplotlib; another python3 on PATH may not.
+/usr/bin/python3 scripts/reproduce.py build/demo/tools/sim/quadftc-sim "$out"

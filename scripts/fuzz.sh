@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # libFuzzer targets of tests/fuzz (clang++, -fsanitize=fuzzer,address,undefined).
 #
-# Usage: scripts/fuzz.sh            build (preset fuzz) and run the short fixed-seed ctests
+# Usage: scripts/fuzz.sh            workflow ci-fuzz: build and run the short fixed-seed ctests
 #        scripts/fuzz.sh --long [SECONDS] [--workers N] [--only NAME[,NAME...]]
 #                                   then fuzz each target (or the named ones) for SECONDS
 #                                   (default 600) at nice 19, one target at a time, N workers
@@ -41,10 +41,8 @@ if [[ ${#missing[@]} -gt 0 ]]; then
   exit 3
 fi
 
-cmake --preset fuzz
-cmake --build --preset fuzz -j 2
 ctest_failed=0
-ctest --preset fuzz || ctest_failed=1
+CMAKE_BUILD_PARALLEL_LEVEL=${CMAKE_BUILD_PARALLEL_LEVEL:-2} cmake --workflow --preset ci-fuzz || ctest_failed=1
 
 if [[ $long -eq 0 ]]; then
   exit $ctest_failed

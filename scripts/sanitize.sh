@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Run-time checks of the whole test suite:
-#   1. the `asan` preset: clang++, AddressSanitizer + UndefinedBehaviorSanitizer with
+#   1. the `ci-asan` workflow (configure, build, ctest of the asan presets): clang++,
+#      AddressSanitizer + UndefinedBehaviorSanitizer with
 #      -fno-sanitize-recover=all, every ctest (a single report fails the run);
 #   2. valgrind memcheck over one test binary of a plain (unsanitised) Debug build.
 #
@@ -36,9 +37,7 @@ fi
 
 if [[ $run_asan -eq 1 ]]; then
   echo "== ASan + UBSan (preset asan)"
-  cmake --preset asan
-  cmake --build --preset asan -j "$jobs"
-  ctest --preset asan -j "$jobs"
+  CMAKE_BUILD_PARALLEL_LEVEL=$jobs CTEST_PARALLEL_LEVEL=$jobs cmake --workflow --preset ci-asan
 fi
 
 if [[ $run_valgrind -eq 1 ]]; then

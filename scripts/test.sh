@@ -1,65 +1,62 @@
 #!/usr/bin/env bash
-# The whole test suite, from a clean clone on Debian 12:
-#   installs what is missing, then builds and runs, failing on the first broken stage:
-#   1. g++ Debug, strict warnings as errors: every unit test, consumer tests (ctest)
-#   2. clang++ Release, strict warnings as errors: every unit test (ctest)
-#   3. Cortex-M7: firmware images, embedded proofs, QEMU benchmarks and closed loop
-#   4. reliability: sanitizers, valgrind, static analysis, short fuzz runs
-# Set QUADFTC_QUICK=1 to run stage 1 only.
+# The whole test suite, from a clean clone on Debian 12 (docs/architecture.md, "Where the
+# checks live"). Installs what is missing, then runs, stopping at the first broken stage:
+#   1. cmake --workflow --preset ci-gcc     g++ Debug, warnings as errors, every ctest
+#   2. cmake --workflow --preset ci-clang   clang++ Release, warnings as errors, every ctest
+#   3. scripts/m7.sh                        Cortex-M7 images and their checks
+#   4. scripts/sanitize.sh, lint.sh, fuzz.sh
+# QUADFTC_QUICK=1 runs stage 1 only; QUADFTC_JOBS (default 2) sets build and ctest jobs.
+# The last line is always "quadftc: N passed, M failed", summed from the JUnit files the
+# test presets write (build/<preset>/ctest-junit.xml); a broken stage that ran no failing
+# test counts as one failure.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-jobs=${QUADFTC_JOBS:-2}
-passed=0
-failed=0
+export CMAKE_BUILD_PARALLEL_LEVEL=${QUADFTC_JOBS:-2} CTEST_PARALLEL_LEVEL=${QUADFTC_JOBS:-2}
+quick=${QUADFTC_QUICK:-0}
+rm -f build/*/ctest-junit.xml
 
-groups=(core plot)
-[[ "${QUADFTC_QUICK:-0}" == 1 ]] || groups+=(m7 check)
-bash scripts/deps.sh "${groups[@]}"
-
-# Runs ctest for a preset and adds its counts to the totals.
-run_ctest() {
-  local log
-  log=$(mktemp)
-  set +e
-  ctest --preset "$1" -j "$jobs" 2>&1 | tee "$log"
-  local rc=${PIPESTATUS[0]}
-  set -e
-  local line
-  line=$(grep -E "tests passed, [0-9]+ tests failed out of [0-9]+" "$log" | tail -n 1 || true)
-  rm -f "$log"
-  if [[ -n "$line" ]]; then
-    local nfail total
-    nfail=$(sed -E 's/.* ([0-9]+) tests failed out of ([0-9]+).*/\1/' <<<"$line")
-    total=$(sed -E 's/.* ([0-9]+) tests failed out of ([0-9]+).*/\2/' <<<"$line")
-    passed=$((passed + total - nfail))
-    failed=$((failed + nfail))
-  fi
-  return "$rc"
+summary() {
+  local rc=$?
+  python3 - "$rc" build/*/ctest-junit.xml <<'EOF'
+import sys, xml.etree.ElementTree as ET
+rc, passed, failed, skipped = int(sys.argv[1]), 0, 0, 0
+for path in sys.argv[2:]:
+    try:
+        cases = ET.parse(path).getroot().iter("testcase")
+    except (OSError, ET.ParseError):
+        continue
+    for case in cases:
+        status = case.get("status")
+        passed += status == "run"
+        failed += status == "fail"
+        skipped += status in ("notrun", "disabled")
+if rc != 0 and failed == 0:
+    failed = 1
+print(f"\nctest: {skipped} skipped or disabled")
+print(f"quadftc: {passed} passed, {failed} failed")
+EOF
+  exit "$rc"
 }
+trap summary EXIT
 
 stage() { printf '\n==== %s ====\n' "$*"; }
 
-stage "1/4 g++ Debug (dev preset)"
-cmake --preset dev >/dev/null
-cmake --build --preset dev -j "$jobs"
-run_ctest dev
+groups=(core plot)
+[[ $quick == 1 ]] || groups+=(m7 check)
+bash scripts/deps.sh "${groups[@]}"
 
-if [[ "${QUADFTC_QUICK:-0}" != 1 ]]; then
-  stage "2/4 clang++ Release (clang preset)"
-  cmake --preset clang >/dev/null
-  cmake --build --preset clang -j "$jobs"
-  run_ctest clang
+stage "1/4 g++ Debug (workflow ci-gcc)"
+cmake --workflow --preset ci-gcc
+[[ $quick == 1 ]] && exit 0
 
-  stage "3/4 Cortex-M7"
-  if [[ -f scripts/m7.sh ]]; then bash scripts/m7.sh; else echo "scripts/m7.sh not present"; fi
+stage "2/4 clang++ Release (workflow ci-clang)"
+cmake --workflow --preset ci-clang
 
-  stage "4/4 reliability"
-  for s in sanitize lint fuzz; do
-    if [[ -f scripts/$s.sh ]]; then bash "scripts/$s.sh"; fi
-  done
-fi
+stage "3/4 Cortex-M7"
+bash scripts/m7.sh
 
-echo
-echo "quadftc: ${passed} passed, ${failed} failed"
-[[ $failed -eq 0 ]]
+stage "4/4 reliability"
+bash scripts/sanitize.sh
+bash scripts/lint.sh
+bash scripts/fuzz.sh

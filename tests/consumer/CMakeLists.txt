@@ -2,13 +2,15 @@
 #   find_package    — an installed quadftc (CMAKE_PREFIX_PATH points at the prefix)
 #   add_subdirectory — the source tree (QUADFTC_SOURCE)
 #   fetchcontent    — FetchContent from a local git repository (QUADFTC_SOURCE)
+# Two executables: `consumer` links the flight target only and fails to compile if a sim or
+# tools header is reachable from it; `consumer_sim` links quadftc::sim.
 cmake_minimum_required(VERSION 3.20)
 project(quadftc_consumer LANGUAGES CXX)
 
 set(QUADFTC_CONSUME "find_package" CACHE STRING "find_package | add_subdirectory | fetchcontent")
 
 if(QUADFTC_CONSUME STREQUAL "find_package")
-  find_package(quadftc 0.1 CONFIG REQUIRED)
+  find_package(quadftc 0.1 CONFIG REQUIRED COMPONENTS sim tools)
 elseif(QUADFTC_CONSUME STREQUAL "add_subdirectory")
   add_subdirectory(${QUADFTC_SOURCE} quadftc)
 elseif(QUADFTC_CONSUME STREQUAL "fetchcontent")
@@ -21,3 +23,6 @@ endif()
 
 add_executable(consumer main.cpp)
 target_link_libraries(consumer PRIVATE quadftc::quadftc)
+
+add_executable(consumer_sim sim_main.cpp)
+target_link_libraries(consumer_sim PRIVATE quadftc::sim)
