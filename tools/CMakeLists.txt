@@ -4,6 +4,9 @@
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3 CONFIG REQUIRED)
 
+# Every test of a tool carries the ctest label `tools` (ctest -L tools).
+set_property(DIRECTORY APPEND PROPERTY LABELS tools)
+
 file(GLOB quadftc_tool_dirs LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(dir IN LISTS quadftc_tool_dirs)
   get_filename_component(name ${dir} NAME)
