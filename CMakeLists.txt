@@ -83,10 +83,11 @@ endif()
 if(QUADFTC_CORTEX_M7)
   add_subdirectory(firmware/stm32f722)
 elseif(QUADFTC_TOP_LEVEL)
-  # Its sources with host flags, never built (EXCLUDE_FROM_ALL): they appear in
-  # compile_commands.json so scripts/lint.sh analyses the firmware too.
-  file(GLOB quadftc_firmware_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/firmware/stm32f722/*.cpp)
-  add_library(quadftc_firmware_host_lint OBJECT EXCLUDE_FROM_ALL ${quadftc_firmware_sources})
+  # Its hardware-independent sources (no register access) with host flags, never built
+  # (EXCLUDE_FROM_ALL): they appear in compile_commands.json, so scripts/lint.sh analyses
+  # them like the rest of the host code.
+  add_library(quadftc_firmware_host_lint OBJECT EXCLUDE_FROM_ALL
+    firmware/stm32f722/flight_control.cpp firmware/stm32f722/log_line.cpp)
   target_link_libraries(quadftc_firmware_host_lint PRIVATE quadftc::quadftc)
 endif()
 if(QUADFTC_BUILD_FUZZERS)

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <fstream>
 #include <limits>
 #include <string>
@@ -92,9 +93,8 @@ json identification_json(const id::Identification& r, const std::string& log_pat
   };
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+/// The tool; main() only adds the last-resort handler (out of memory, a failing stream).
+int run(int argc, char** argv) {
   CLI::App app{
       "quadftc-identify: rho, kappa and the eq. (35) PWM map from an RCbenchmark / Tyto\n"
       "thrust-stand log (Section 5.2 of Satoh & Tabata 2026; docs/identification.md).",
@@ -170,4 +170,17 @@ int main(int argc, char** argv) {
     std::fputs(id::format_report(result).c_str(), stdout);
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "quadftc-identify: %s\n", e.what());
+  } catch (...) {
+    std::fprintf(stderr, "quadftc-identify: unknown error\n");
+  }
+  return 1;
 }
