@@ -8,7 +8,7 @@
 # QUADFTC_QUICK=1 runs stage 1 only; QUADFTC_JOBS (default 2) sets build and ctest jobs.
 # The last line is always "quadftc: N passed, M failed", summed from the JUnit files the
 # test presets write (build/<preset>/ctest-junit.xml); a broken stage that ran no failing
-# test counts as one failure.
+# test, or a run without any test result, counts as one failure.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -18,7 +18,7 @@ rm -f build/*/ctest-junit.xml
 
 summary() {
   local rc=$?
-  python3 - "$rc" build/*/ctest-junit.xml <<'EOF'
+  if ! python3 - "$rc" build/*/ctest-junit.xml <<'EOF'
 import sys, xml.etree.ElementTree as ET
 rc, passed, failed, skipped = int(sys.argv[1]), 0, 0, 0
 for path in sys.argv[2:]:
@@ -31,11 +31,15 @@ for path in sys.argv[2:]:
         passed += status == "run"
         failed += status == "fail"
         skipped += status in ("notrun", "disabled")
-if rc != 0 and failed == 0:
-    failed = 1
+if (rc != 0 or passed == 0) and failed == 0:
+    failed = 1  # a broken stage, or no ctest result at all
 print(f"\nctest: {skipped} skipped or disabled")
 print(f"quadftc: {passed} passed, {failed} failed")
+sys.exit(1 if failed else 0)
 EOF
+  then
+    [[ $rc -ne 0 ]] || rc=1
+  fi
   exit "$rc"
 }
 trap summary EXIT
