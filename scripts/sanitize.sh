@@ -3,7 +3,8 @@
 #   1. the `ci-asan` workflow (configure, build, ctest of the asan presets): clang++,
 #      AddressSanitizer + UndefinedBehaviorSanitizer with
 #      -fno-sanitize-recover=all, every ctest (a single report fails the run);
-#   2. valgrind memcheck over one test binary of a plain (unsanitised) Debug build.
+#   2. valgrind memcheck over one test binary and the quadftc-identify tool of a plain
+#      (unsanitised) Debug build.
 #
 # Usage: scripts/sanitize.sh [--asan-only | --valgrind-only] [-j N]
 # Environment: QUADFTC_VALGRIND_TEST  test target run under valgrind (default test_quaternion)
@@ -45,11 +46,14 @@ if [[ $run_valgrind -eq 1 ]]; then
   echo "== valgrind memcheck over $target"
   cmake -S . -B build/valgrind -DCMAKE_BUILD_TYPE=Debug \
     -DQUADFTC_BUILD_BENCHMARKS=OFF -DQUADFTC_BUILD_EXAMPLES=OFF >/dev/null
-  cmake --build build/valgrind -j "$jobs" --target "$target"
-  exe="build/valgrind/tests/$target"
-  [[ -x "$exe" ]] || { echo "sanitize.sh: $exe was not built" >&2; exit 1; }
-  valgrind --tool=memcheck --error-exitcode=1 --leak-check=full \
-    --errors-for-leak-kinds=definite,indirect --track-origins=yes --quiet "$exe" --gtest_brief=1
+  cmake --build build/valgrind -j "$jobs" --target "$target" quadftc-identify
+  memcheck=(valgrind --tool=memcheck --error-exitcode=1 --leak-check=full
+    --errors-for-leak-kinds=definite,indirect --track-origins=yes --quiet)
+  "${memcheck[@]}" "build/valgrind/tests/$target" --gtest_brief=1
+  # A desktop tool, whose CSV reader, fits and JSON writer live on the heap.
+  echo "== valgrind memcheck over quadftc-identify"
+  "${memcheck[@]}" build/valgrind/tools/identify/quadftc-identify \
+    tools/identify/testdata/exact_steps.csv --json build/valgrind/identify.json >/dev/null
 fi
 
 echo "sanitize.sh: all checks passed"
