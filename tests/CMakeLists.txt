@@ -13,17 +13,18 @@ foreach(src IN LISTS quadftc_test_sources)
     EIGEN_RUNTIME_NO_MALLOC
     QUADFTC_SHARED_DIR="${QUADFTC_SHARED_DIR}")
   quadftc_strict_warnings(${name})
-  # ctest label: the part under test (docs/architecture.md, "Where the checks live").
+  # ctest label: the part under test (docs/architecture.md, "Where the checks live"). One
+  # label each: gtest_discover_tests flattens a list-valued property.
   if(name MATCHES "^test_sim_")
-    set(labels sim)
+    set(label sim)
   elseif(name STREQUAL "test_identification")
-    set(labels tools)
+    set(label tools)
   elseif(name MATCHES "^test_(campaign|adversarial)$")
-    set(labels flight closed_loop)
+    set(label closed_loop)
   else()
-    set(labels flight)
+    set(label flight)
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label})
 endforeach()
 
 # The closed-loop campaigns fly minutes of simulated flight; with Eigen at -O0 that takes
