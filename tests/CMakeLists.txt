@@ -13,7 +13,18 @@ foreach(src IN LISTS quadftc_test_sources)
     EIGEN_RUNTIME_NO_MALLOC
     QUADFTC_SHARED_DIR="${QUADFTC_SHARED_DIR}")
   quadftc_strict_warnings(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  # ctest label: the part under test (docs/architecture.md, "Where the checks live"). One
+  # label each: gtest_discover_tests flattens a list-valued property.
+  if(name MATCHES "^test_sim_")
+    set(label sim)
+  elseif(name STREQUAL "test_identification")
+    set(label tools)
+  elseif(name MATCHES "^test_(campaign|adversarial)$")
+    set(label closed_loop)
+  else()
+    set(label flight)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label})
 endforeach()
 
 # The closed-loop campaigns fly minutes of simulated flight; with Eigen at -O0 that takes
@@ -55,3 +66,7 @@ if(EXISTS ${PROJECT_SOURCE_DIR}/.git)
             -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
 endif()
 set_tests_properties(consumer_find_package consumer_add_subdirectory PROPERTIES TIMEOUT 300)
+set_tests_properties(consumer_find_package consumer_add_subdirectory PROPERTIES LABELS consumer)
+if(TEST consumer_fetchcontent)
+  set_tests_properties(consumer_fetchcontent PROPERTIES LABELS consumer)
+endif()
