@@ -27,12 +27,15 @@
 /// adaptive version of integrator wind-up). The default therefore holds theta_hat of each
 /// saturated rotor (SaturationPolicy::freeze_saturated); keep_learning updates anyway.
 
+#include <cstddef>
 #include <cstdint>
+#include <type_traits>
 
 #include "quadftc/backstepping.hpp"
+#include "quadftc/controller.hpp"
+#include "quadftc/detail/law_helpers.hpp"
 #include "quadftc/mixer.hpp"
 #include "quadftc/params.hpp"
-#include "quadftc/presets.hpp"
 #include "quadftc/projection.hpp"
 #include "quadftc/status.hpp"
 #include "quadftc/types.hpp"
@@ -42,19 +45,45 @@ namespace quadftc {
 /// What adapt() does with the estimates of a rotor the allocation reports saturated.
 enum class SaturationPolicy : std::uint8_t { freeze_saturated, keep_learning };
 
+/// Fields of AdaptiveOptions, for AdaptiveOptions::validate().
+enum class AdaptiveOptionsField : std::uint8_t { none = 0, saturation = 1u << 0, max_dt_s = 1u << 1 };
+namespace detail {
+template <>
+struct is_field_set<AdaptiveOptionsField> : std::true_type {};
+}  // namespace detail
+
 /// Options of the adaptation that are not gains.
 template <typename Scalar>
 struct AdaptiveOptions {
   SaturationPolicy saturation = SaturationPolicy::freeze_saturated;
-  /// Longest accepted adaptation step [s]; longer, non-positive or non-finite: no update, bad_dt.
+  /// Longest accepted adaptation step [s]; a longer, non-positive or non-finite step: no
+  /// update, bad_dt.
   Scalar max_dt_s = Scalar(0.1);
+
+  /// saturation one of the enumerators, max_dt_s finite and > 0.
+  [[nodiscard]] constexpr AdaptiveOptionsField validate() const noexcept {
+    AdaptiveOptionsField e = AdaptiveOptionsField::none;
+    e |= detail::flag_unless(
+        saturation == SaturationPolicy::freeze_saturated || saturation == SaturationPolicy::keep_learning,
+        AdaptiveOptionsField::saturation);
+    e |= detail::flag_unless(detail::is_positive(max_dt_s), AdaptiveOptionsField::max_dt_s);
+    return e;
+  }
 };
+
+[[nodiscard]] constexpr const char* field_name(AdaptiveOptionsField set) noexcept {
+  switch (detail::lowest_field(set)) {
+    case AdaptiveOptionsField::saturation: return "saturation";
+    case AdaptiveOptionsField::max_dt_s: return "max_dt_s";
+    default: return "none";
+  }
+}
 
 /// Adaptive fault-tolerant controller (eqs. 28-34). Models the Controller concept of
 /// AttitudeLoop: compute() is the law, effectiveness() is B_hat, adapt() the update.
 ///
 /// Invariants: theta_rho_hat and theta_kappa_hat lie in [theta_min, theta_max] with
-/// 0 <= theta_min <= theta_max < 1; effectiveness() equals faulted_effectiveness(M,
+/// 0 <= theta_min <= theta_max < 1 (both 0 when the configuration was refused); effectiveness() equals faulted_effectiveness(M,
 /// 1 - theta_rho_hat, 1 - theta_kappa_hat) at all times (recomputed only when an estimate
 /// changes).
 template <typename Scalar>
@@ -62,35 +91,34 @@ class AdaptiveFtc {
  public:
   using Vec = Vec4<Scalar>;
 
-  /// @param mixer healthy effectiveness M (mixer.hpp).
-  /// @param adaptation sigma >= 0 (0 disables that estimate), 0 <= theta_min <= theta_max < 1;
-  ///        bad entries are replaced by presets::tuned_adaptation's and raise bad_params.
+  /// @param mixer healthy effectiveness M (mixer.hpp), finite.
+  /// @param adaptation AdaptationGains::validate(): sigma >= 0 (0 disables that estimate),
+  ///        0 <= theta_min <= theta_max < 1.
+  /// @param options AdaptiveOptions::validate().
+  /// Invalid configuration (any of these, or the law's) is refused: the estimates stay at
+  /// 0 (B_hat = M, or zero for a non-finite M), compute() returns the refused output and
+  /// status() reports bad_params (docs/design.md §8).
   AdaptiveFtc(const VehicleParams<Scalar>& vehicle, const BacksteppingGains<Scalar>& gains,
               const AdaptationGains<Scalar>& adaptation, const Mat4<Scalar>& mixer,
               const BacksteppingOptions<Scalar>& law_options = {},
               const AdaptiveOptions<Scalar>& options = {}) noexcept
       : law_(vehicle, gains, law_options), mixer_(mixer), options_(options) {
-    if (!all_finite(mixer_)) {
-      mixer_.setZero();
-      status_ |= Status::bad_params;
+    const bool mixer_ok = detail::mixer_valid(mixer);
+    if (!mixer_ok) mixer_.setZero();
+    if (!mixer_ok || !is_valid(adaptation.validate()) || !is_valid(options.validate()) ||
+        law_.status() != Status::ok) {
+      options_ = AdaptiveOptions<Scalar>{};
+      status_ = Status::bad_params;
+      reset();
+      return;
     }
-    const AdaptationGains<Scalar> safe = presets::tuned_adaptation<Scalar>();
     for (int s = 0; s < 4; ++s) {
       const auto u = static_cast<std::size_t>(s);
-      sigma_rho_(s) = non_negative_or(adaptation.sigma_rho[u], safe.sigma_rho[u]);
-      sigma_kappa_(s) = non_negative_or(adaptation.sigma_kappa[u], safe.sigma_kappa[u]);
+      sigma_rho_(s) = adaptation.sigma_rho[u];
+      sigma_kappa_(s) = adaptation.sigma_kappa[u];
     }
     theta_min_ = adaptation.theta_min;
     theta_max_ = adaptation.theta_max;
-    if (!(theta_min_ >= Scalar(0) && theta_min_ <= theta_max_ && theta_max_ < Scalar(1))) {
-      theta_min_ = safe.theta_min;
-      theta_max_ = safe.theta_max;
-      status_ |= Status::bad_params;
-    }
-    if (!(options_.max_dt_s > Scalar(0) && std::isfinite(options_.max_dt_s))) {
-      options_.max_dt_s = AdaptiveOptions<Scalar>{}.max_dt_s;
-      status_ |= Status::bad_params;
-    }
     reset();
   }
 
@@ -98,6 +126,7 @@ class AdaptiveFtc {
   /// @note Eq. (28): Omega_bar = (g2 B_hat)^-1 v = allocate(B_hat, g2^-1 v).
   [[nodiscard]] LawOutput<Scalar> compute(const VehicleState<Scalar>& state,
                                           const Setpoint<Scalar>& setpoint) noexcept {
+    if (status_ != Status::ok) return detail::refused_output<Scalar>();
     return law_.compute(state, setpoint);
   }
 
@@ -116,6 +145,7 @@ class AdaptiveFtc {
   ///         i.e. quadftc::Allocation (allocation.hpp).
   template <typename AllocationT>
   [[nodiscard]] Status adapt(const LawOutput<Scalar>& out, const AllocationT& allocation, Scalar dt_s) noexcept {
+    if (status_ != Status::ok) return Status::bad_params;  // invalid configuration: nothing adapts
     if (!(dt_s > Scalar(0) && dt_s <= options_.max_dt_s)) return Status::bad_dt;  // NaN fails too
     const Vec omega_sq = allocation.omega_sq;
     // z^T g2 M, column by column: thrust/roll/pitch rows for rho, yaw row for kappa.
@@ -189,12 +219,6 @@ class AdaptiveFtc {
   [[nodiscard]] Scalar theta_max() const noexcept { return theta_max_; }
 
  private:
-  [[nodiscard]] Scalar non_negative_or(Scalar x, Scalar fallback) noexcept {
-    if (std::isfinite(x) && x >= Scalar(0)) return x;
-    status_ |= Status::bad_params;
-    return fallback;
-  }
-
   void update_effectiveness() noexcept {
     b_hat_ = faulted_effectiveness<Scalar, 4>(mixer_, Vec::Ones() - theta_rho_hat_, Vec::Ones() - theta_kappa_hat_);
   }
@@ -204,8 +228,8 @@ class AdaptiveFtc {
   Mat4<Scalar> b_hat_;
   Vec theta_rho_hat_;
   Vec theta_kappa_hat_;
-  Vec sigma_rho_;
-  Vec sigma_kappa_;
+  Vec sigma_rho_ = Vec::Zero();
+  Vec sigma_kappa_ = Vec::Zero();
   Scalar theta_min_{};
   Scalar theta_max_{};
   AdaptiveOptions<Scalar> options_;

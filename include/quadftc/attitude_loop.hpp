@@ -11,8 +11,13 @@
 ///   caller: the library has no altitude estimator.
 /// - Squared speeds, speeds and pulses in the units of the presets (rpm^2, rpm, us).
 /// - The controller is a template parameter (NominalBackstepping, AdaptiveFtc, PidAttitude,
-///   or any type with the same compute / effectiveness / adapt / theta_*_hat members): no
-///   virtual dispatch.
+///   or any type that models the Controller concept of controller.hpp, checked member by
+///   member with static_assert): no virtual dispatch. Estimates are filled in when the
+///   controller has them (has_estimates_v), zero otherwise.
+/// - Configuration: when any stage was built from invalid configuration (status() has
+///   bad_params), every step commands every rotor to its minimum speed
+///   (RotorOutput::minimum_command) and raises bad_params; nothing else runs
+///   (docs/design.md §8).
 /// - A gyro clipped at its range (constructor argument gyro_range_rad_s) is flagged
 ///   Status::gyro_saturated, and once the axis reads in range again the rotation the clip
 ///   hid is rebuilt from the applied torque and added to the filter's estimate
@@ -25,6 +30,7 @@
 
 #include "quadftc/allocation.hpp"
 #include "quadftc/backstepping.hpp"
+#include "quadftc/controller.hpp"
 #include "quadftc/detail/compiler.hpp"
 #include "quadftc/gyro_clip.hpp"
 #include "quadftc/madgwick.hpp"
@@ -52,8 +58,8 @@ struct StepResult {
   std::array<std::uint32_t, 4> compare_ticks{};  ///< pulse widths in timer counts
   Vec4<Scalar> wrench;                       ///< demand (U, tau) of the law
   Quat<Scalar> attitude;                     ///< attitude the law used (filter estimate or given)
-  Vec4<Scalar> theta_rho_hat;                ///< after this step's adaptation; 0 if not adaptive
-  Vec4<Scalar> theta_kappa_hat;              ///< after this step's adaptation; 0 if not adaptive
+  Vec4<Scalar> theta_rho_hat;                ///< after this step's adaptation; 0 without estimates
+  Vec4<Scalar> theta_kappa_hat;              ///< after this step's adaptation; 0 without estimates
   std::uint8_t saturated = 0u;               ///< bit s: rotor s at a limit (allocation)
   Status status = Status::ok;                ///< OR of every stage's bits
 };
@@ -77,6 +83,15 @@ struct NoStageHook {
 /// same effectiveness it is asked to adapt.
 template <typename Scalar, typename Controller>
 class AttitudeLoop {
+  static_assert(has_compute_v<Controller, Scalar>,
+                "Controller needs LawOutput<Scalar> compute(const VehicleState<Scalar>&, const Setpoint<Scalar>&)");
+  static_assert(has_effectiveness_v<Controller, Scalar>,
+                "Controller needs effectiveness() const, convertible to Mat4<Scalar>");
+  static_assert(has_adapt_v<Controller, Scalar>,
+                "Controller needs Status adapt(const LawOutput<Scalar>&, const Allocation<Scalar>&, Scalar dt_s)");
+  static_assert(has_reset_v<Controller>, "Controller needs void reset()");
+  static_assert(has_status_v<Controller>, "Controller needs Status status() const");
+
  public:
   /// @param controller a constructed NominalBackstepping / AdaptiveFtc / PidAttitude (copied)
   /// @param allocator rotor squared-speed limits and axis priority (allocation.hpp)
@@ -100,6 +115,8 @@ class AttitudeLoop {
   [[nodiscard]] StepResult<Scalar> step(const ImuSample<Scalar>& imu, const Setpoint<Scalar>& setpoint, Scalar dt_s,
                                         Scalar position_z_m = Scalar(0), Scalar velocity_z_mps = Scalar(0),
                                         const StageHook& hook = {}) noexcept {
+    const Status config = status();
+    if (config != Status::ok) return refused(filter_.attitude(), config);
     Status filter_status = clip_.engaged(imu.gyro_rad_s) ? begin_clipped(imu.gyro_rad_s) : Status::ok;
     filter_status |= imu.has_mag ? filter_.update_marg(imu.gyro_rad_s, imu.accel_mps2, imu.mag, dt_s)
                                  : filter_.update_imu(imu.gyro_rad_s, imu.accel_mps2, dt_s);
@@ -114,6 +131,8 @@ class AttitudeLoop {
   /// law -> allocation with controller.effectiveness() -> adaptation -> rotor output.
   [[nodiscard]] StepResult<Scalar> step_state(const VehicleState<Scalar>& state, const Setpoint<Scalar>& setpoint,
                                               Scalar dt_s) noexcept {
+    const Status config = status();
+    if (config != Status::ok) return refused(state.attitude, config);
     // Report the attitude the law uses: the caller's, normalised, or q_d when unusable
     // (the law raises bad_state / bad_setpoint itself).
     Status ignored = Status::ok;
@@ -132,8 +151,11 @@ class AttitudeLoop {
     return filter_.reset(q);
   }
 
-  /// bad_params when a stage replaced a construction parameter.
-  [[nodiscard]] Status status() const noexcept { return controller_.status() | output_.status(); }
+  /// bad_params when any stage (filter, controller, allocator if it reports a status, rotor
+  /// output) was built from invalid configuration; the loop then refuses to fly.
+  [[nodiscard]] Status status() const noexcept {
+    return filter_.status() | controller_.status() | status_of(allocator_) | output_.status();
+  }
 
   [[nodiscard]] Controller& controller() noexcept { return controller_; }
   [[nodiscard]] const Controller& controller() const noexcept { return controller_; }
@@ -161,6 +183,24 @@ class AttitudeLoop {
     clip_.accumulate(gyro, angular_acceleration<Scalar>(law.g2.template tail<3>(), torque, rate), dt_s);
   }
 
+  // Invalid configuration: every rotor at its minimum, nothing else computed.
+  QUADFTC_COLD StepResult<Scalar> refused(const Quat<Scalar>& attitude, Status config) const noexcept {
+    StepResult<Scalar> r;
+    const RotorCommands<Scalar, 4> cmd = output_.template minimum_command<4>();
+    r.omega_sq = cmd.speed.cwiseProduct(cmd.speed);
+    r.speed = cmd.speed;
+    r.pulse_width_us = cmd.pulse_width_us;
+    r.compare_ticks = cmd.compare_ticks;
+    r.wrench.setZero();
+    Status ignored = Status::ok;
+    r.attitude = detail::sanitize_attitude<Scalar>(attitude, Quat<Scalar>::Identity(), Status::bad_state, ignored);
+    r.theta_rho_hat.setZero();
+    r.theta_kappa_hat.setZero();
+    r.saturated = 0u;
+    r.status = config | cmd.status;
+    return r;
+  }
+
   // law -> allocation with controller.effectiveness() -> adaptation -> rotor output. With
   // track_clip and a clipped gyro axis, the torque this step applies, B_hat(k) Omega_bar(k),
   // feeds the missed-rotation sum (gyro_clip.hpp).
@@ -183,8 +223,13 @@ class AttitudeLoop {
     r.compare_ticks = cmd.compare_ticks;
     r.wrench = law.wrench;
     r.attitude = state.attitude;
-    r.theta_rho_hat = controller_.theta_rho_hat();
-    r.theta_kappa_hat = controller_.theta_kappa_hat();
+    if constexpr (has_estimates_v<Controller, Scalar>) {
+      r.theta_rho_hat = controller_.theta_rho_hat();
+      r.theta_kappa_hat = controller_.theta_kappa_hat();
+    } else {
+      r.theta_rho_hat.setZero();
+      r.theta_kappa_hat.setZero();
+    }
     r.saturated = a.saturated;
     r.status = law.status | a.status | adapt_status | cmd.status;
     return r;

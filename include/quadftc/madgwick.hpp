@@ -26,7 +26,7 @@
 #include <cstdint>
 #include <limits>
 
-#include "quadftc/detail/assert.hpp"
+#include "quadftc/params.hpp"
 #include "quadftc/quaternion.hpp"
 #include "quadftc/status.hpp"
 #include "quadftc/types.hpp"
@@ -39,6 +39,22 @@ enum class EarthFrame : std::uint8_t {
   z_up,  ///< the report's z-up frame; gravity reference (0, 0, +1)
 };
 
+/// Fields of MadgwickParams, for MadgwickParams::validate().
+enum class MadgwickField : std::uint8_t { none = 0, beta = 1u << 0, frame = 1u << 1, max_dt_s = 1u << 2 };
+namespace detail {
+template <>
+struct is_field_set<MadgwickField> : std::true_type {};
+}  // namespace detail
+
+[[nodiscard]] constexpr const char* field_name(MadgwickField set) noexcept {
+  switch (detail::lowest_field(set)) {
+    case MadgwickField::beta: return "beta";
+    case MadgwickField::frame: return "frame";
+    case MadgwickField::max_dt_s: return "max_dt_s";
+    default: return "none";
+  }
+}
+
 /// Filter settings (plain aggregate).
 template <typename Scalar>
 struct MadgwickParams {
@@ -50,6 +66,15 @@ struct MadgwickParams {
   /// Longest accepted step [s]; a longer (or non-positive, non-finite) dt is rejected
   /// with Status::bad_dt, because the first-order integration is only good for short steps.
   Scalar max_dt_s = Scalar(0.1);
+
+  /// beta finite and >= 0, frame one of the enumerators, max_dt_s finite and > 0.
+  [[nodiscard]] constexpr MadgwickField validate() const noexcept {
+    MadgwickField e = MadgwickField::none;
+    e |= detail::flag_unless(detail::is_non_negative(beta), MadgwickField::beta);
+    e |= detail::flag_unless(frame == EarthFrame::ned || frame == EarthFrame::z_up, MadgwickField::frame);
+    e |= detail::flag_unless(detail::is_positive(max_dt_s), MadgwickField::max_dt_s);
+    return e;
+  }
 };
 
 /// beta = sqrt(3/4) * gyro_error: the report's gain choice (section "Filter gains"), from
@@ -59,11 +84,10 @@ template <typename Scalar>
   return static_cast<Scalar>(0.86602540378443864676L) * gyro_error_rad_s;  // sqrt(3) / 2
 }
 
-/// True when beta is finite and >= 0 and max_dt_s is finite and > 0.
+/// True when MadgwickParams::validate() finds no bad field.
 template <typename Scalar>
-[[nodiscard]] inline bool params_valid(const MadgwickParams<Scalar>& p) noexcept {
-  return std::isfinite(p.beta) && p.beta >= Scalar(0) && std::isfinite(p.max_dt_s) && p.max_dt_s > Scalar(0) &&
-         (p.frame == EarthFrame::ned || p.frame == EarthFrame::z_up);
+[[nodiscard]] constexpr bool params_valid(const MadgwickParams<Scalar>& p) noexcept {
+  return is_valid(p.validate());
 }
 
 /// Madgwick attitude filter. Fixed-size state (one quaternion and the settings), no heap.
@@ -82,10 +106,12 @@ class Madgwick {
   /// Default settings, attitude identity.
   Madgwick() noexcept : Madgwick(Params{}) {}
 
-  /// Settings as given; invalid settings (see params_valid) trip QUADFTC_ASSERT and,
-  /// with asserts compiled out, are replaced by the defaults. Attitude identity.
-  explicit Madgwick(const Params& params) noexcept : params_(params_valid(params) ? params : Params{}) {
-    QUADFTC_ASSERT(params_valid(params));
+  /// Settings as given, attitude identity. Invalid settings (MadgwickParams::validate())
+  /// are refused, never replaced (docs/design.md §8): status() reports bad_params and every
+  /// update and init_from_* returns bad_params and holds the state, until set_params()
+  /// installs valid settings.
+  explicit Madgwick(const Params& params) noexcept
+      : params_(params), status_(params_valid(params) ? Status::ok : Status::bad_params) {
     set_frame_sign();
   }
 
@@ -93,9 +119,14 @@ class Madgwick {
   [[nodiscard]] Status set_params(const Params& params) noexcept {
     if (!params_valid(params)) return Status::bad_params;
     params_ = params;
+    status_ = Status::ok;
     set_frame_sign();
     return Status::ok;
   }
+
+  /// bad_params while the settings in place are invalid (the filter holds its state), ok
+  /// otherwise.
+  [[nodiscard]] Status status() const noexcept { return status_; }
   [[nodiscard]] const Params& params() const noexcept { return params_; }
 
   /// Current attitude estimate (body to earth), unit, finite.
@@ -147,6 +178,7 @@ class Madgwick {
   /// Level the filter from one accelerometer sample at rest: roll and pitch from the
   /// sample, yaw (ZYX) zero. A bad sample leaves the state unchanged (accel_rejected).
   [[nodiscard]] Status init_from_accel(const Vec3<Scalar>& accel) noexcept {
+    if (status_ != Status::ok) return status_;
     Quat<Scalar> level;
     if (!level_from_accel(accel, level)) return Status::accel_rejected;
     q_ = level;
@@ -157,6 +189,7 @@ class Madgwick {
   /// horizontal magnetic north (yaw = magnetic heading in NED). A bad mag levels only,
   /// with yaw zero (mag_rejected); a bad accel leaves the state unchanged (accel_rejected).
   [[nodiscard]] Status init_from_accel_mag(const Vec3<Scalar>& accel, const Vec3<Scalar>& mag) noexcept {
+    if (status_ != Status::ok) return status_;
     Quat<Scalar> level;
     if (!level_from_accel(accel, level)) return Status::accel_rejected;
     q_ = level;
@@ -231,6 +264,7 @@ class Madgwick {
   // cppcheck-suppress unusedPrivateFunction ; called by update_imu and update_marg (template)
   Status update(const Vec3<Scalar>& gyro, const Vec3<Scalar>& accel, const Vec3<Scalar>& mag,
                 Scalar dt) noexcept {
+    if (status_ != Status::ok) return status_;                                 // invalid settings: held
     if (!(dt > Scalar(0) && dt <= params_.max_dt_s)) return Status::bad_dt;  // NaN fails too
     Status status = Status::ok;
     const Scalar w = q_.w(), x = q_.x(), y = q_.y(), z = q_.z();
@@ -335,6 +369,7 @@ class Madgwick {
   }
 
   Params params_;
+  Status status_ = Status::ok;
   Scalar gravity_sign_ = Scalar(-1);
   Quat<Scalar> q_ = Quat<Scalar>::Identity();
 };

@@ -18,19 +18,24 @@
 #include <cstddef>
 
 #include "quadftc/backstepping.hpp"
+#include "quadftc/controller.hpp"
+#include "quadftc/detail/law_helpers.hpp"
 #include "quadftc/params.hpp"
-#include "quadftc/presets.hpp"
 #include "quadftc/quaternion.hpp"
 #include "quadftc/status.hpp"
 #include "quadftc/types.hpp"
 
 namespace quadftc {
 
-/// PID attitude controller. Models the Controller concept of AttitudeLoop: compute() gives
-/// the wrench, effectiveness() the healthy mixer, adapt() integrates the error.
+/// PID attitude controller. Models the Controller concept (controller.hpp): compute()
+/// gives the wrench, effectiveness() the healthy mixer, adapt() integrates the error; it
+/// has no estimates.
 ///
-/// Invariants: kp, kd, kp_z, kd_z > 0, ki >= 0, integral_limit >= 0 (bad values replaced at
-/// construction, status() reports bad_params); |ki_i I_i| <= integral_limit_i always.
+/// Invariants: built from valid configuration (PidGains::validate(),
+/// BacksteppingOptions::validate(), the rigid-body fields of VehicleParams, a finite
+/// mixer) it uses exactly the given values; otherwise it holds zeros, compute() returns
+/// the refused output (zero wrench, bad_params) and status() reports bad_params
+/// (docs/design.md §8). |ki_i I_i| <= integral_limit_i always.
 template <typename Scalar>
 class PidAttitude {
  public:
@@ -40,32 +45,32 @@ class PidAttitude {
   PidAttitude(const VehicleParams<Scalar>& vehicle, const PidGains<Scalar>& gains, const Mat4<Scalar>& mixer,
               const BacksteppingOptions<Scalar>& options = {}) noexcept
       : mixer_(mixer), options_(options) {
-    body_ = detail::RigidBodyModel<Scalar>::from(vehicle, status_);
-    const PidGains<Scalar> safe = presets::tuned_pid<Scalar>();
+    bool body_valid = false;
+    body_ = detail::RigidBodyModel<Scalar>::from(vehicle, body_valid);
+    if (!body_valid || !is_valid(gains.validate()) || !is_valid(options.validate()) ||
+        !detail::mixer_valid(mixer)) {
+      body_ = detail::RigidBodyModel<Scalar>{};
+      mixer_.setZero();
+      options_ = BacksteppingOptions<Scalar>{};
+      status_ = Status::bad_params;
+      return;
+    }
     for (int i = 0; i < 3; ++i) {
       const auto u = static_cast<std::size_t>(i);
-      kp_(i) = detail::positive_or(gains.kp[u], safe.kp[u], status_);
-      kd_(i) = detail::positive_or(gains.kd[u], safe.kd[u], status_);
-      ki_(i) = non_negative_or(gains.ki[u], safe.ki[u]);
-      limit_(i) = non_negative_or(gains.integral_limit[u], safe.integral_limit[u]);
+      kp_(i) = gains.kp[u];
+      kd_(i) = gains.kd[u];
+      ki_(i) = gains.ki[u];
+      limit_(i) = gains.integral_limit[u];
     }
-    kp_z_ = detail::positive_or(gains.kp_z, safe.kp_z, status_);
-    kd_z_ = detail::positive_or(gains.kd_z, safe.kd_z, status_);
-    if (!(options_.min_r33 > Scalar(0) && options_.min_r33 <= Scalar(1))) {
-      options_.min_r33 = BacksteppingOptions<Scalar>{}.min_r33;
-      status_ |= Status::bad_params;
-    }
-    if (!all_finite(mixer_)) {
-      mixer_.setZero();
-      status_ |= Status::bad_params;
-    }
-    integral_.setZero();
+    kp_z_ = gains.kp_z;
+    kd_z_ = gains.kd_z;
   }
 
   /// Wrench demand of the PID law. LawOutput::z holds the PID error (p_z - p_zd, e) and
   /// stabilising holds -(p_z - p_zd, r_e), so logs line up with the backstepping laws.
   [[nodiscard]] LawOutput<Scalar> compute(const VehicleState<Scalar>& state,
                                           const Setpoint<Scalar>& setpoint) noexcept {
+    if (status_ != Status::ok) return detail::refused_output<Scalar>();
     LawOutput<Scalar> out;
     Status st = Status::ok;
     const bool use_altitude = options_.mode == ControlMode::altitude_attitude;
@@ -79,11 +84,7 @@ class PidAttitude {
                                kd_.cwiseProduct(x.body_rate_rad_s);
 
     const Scalar r33_measured = quadftc::r33<Scalar>(x.attitude);
-    Scalar r33_used = r33_measured;
-    if (!(r33_used >= options_.min_r33)) {
-      r33_used = options_.min_r33;
-      st |= Status::tilt_limited;
-    }
+    const Scalar r33_used = detail::floor_r33(r33_measured, options_.min_r33, st);
     out.wrench(0) = body_.mass_kg * (body_.gravity_mps2 + kp_z_ * e_z + kd_z_ * x.velocity_z_mps) / r33_used;
     out.wrench.template tail<3>() = body_.inertia_kgm2.cwiseProduct(accel);
     out.z << e_z, e;
@@ -91,13 +92,7 @@ class PidAttitude {
     out.g2(0) = -r33_measured / body_.mass_kg;
     out.g2.template tail<3>() = body_.inv_inertia_kgm2;
     out.error = qe;
-    if (!all_finite(out.wrench) || !all_finite(out.z) || !all_finite(out.stabilising)) {
-      // Only reachable with finite but absurd states (near the scalar's range): hover.
-      st |= Status::bad_state;
-      out.wrench << body_.mass_kg * body_.gravity_mps2, Scalar(0), Scalar(0), Scalar(0);
-      out.z.setZero();
-      out.stabilising.setZero();
-    }
+    detail::hover_if_non_finite(out, body_.mass_kg, body_.gravity_mps2, st);
     out.status = st;
     return out;
   }
@@ -107,10 +102,11 @@ class PidAttitude {
 
   /// Integrate the attitude error of this step's output over dt, then clamp. Held (and
   /// adaptation_frozen returned) while any rotor is saturated; bad_dt for dt <= 0,
-  /// non-finite, or above max_dt_s.
+  /// non-finite, or above max_dt_s; bad_params (nothing integrated) when invalid.
   /// @tparam AllocationT any type with `saturated` (bit s: rotor s), e.g. quadftc::Allocation.
   template <typename AllocationT>
   [[nodiscard]] Status adapt(const LawOutput<Scalar>& out, const AllocationT& allocation, Scalar dt_s) noexcept {
+    if (status_ != Status::ok) return Status::bad_params;
     if (!(dt_s > Scalar(0) && dt_s <= max_dt_s())) return Status::bad_dt;
     if (allocation.saturated != 0u) return Status::adaptation_frozen;
     const Vec3<Scalar> e = out.z.template tail<3>();
@@ -130,24 +126,17 @@ class PidAttitude {
   [[nodiscard]] static constexpr Scalar max_dt_s() noexcept { return Scalar(0.1); }
   /// I, the integral of e [rad s].
   [[nodiscard]] const Vec3<Scalar>& integral() const noexcept { return integral_; }
+  /// bad_params when the configuration was invalid (the law refuses to run), ok otherwise.
   [[nodiscard]] Status status() const noexcept { return status_; }
-  /// Zeros: the PID estimates nothing.
-  [[nodiscard]] Vec4<Scalar> theta_rho_hat() const noexcept { return Vec4<Scalar>::Zero(); }
-  [[nodiscard]] Vec4<Scalar> theta_kappa_hat() const noexcept { return Vec4<Scalar>::Zero(); }
 
  private:
-  [[nodiscard]] Scalar non_negative_or(Scalar x, Scalar fallback) noexcept {
-    if (std::isfinite(x) && x >= Scalar(0)) return x;
-    status_ |= Status::bad_params;
-    return fallback;
-  }
 
   detail::RigidBodyModel<Scalar> body_{};
-  Vec3<Scalar> kp_;
-  Vec3<Scalar> ki_;
-  Vec3<Scalar> kd_;
-  Vec3<Scalar> limit_;
-  Vec3<Scalar> integral_;
+  Vec3<Scalar> kp_ = Vec3<Scalar>::Zero();
+  Vec3<Scalar> ki_ = Vec3<Scalar>::Zero();
+  Vec3<Scalar> kd_ = Vec3<Scalar>::Zero();
+  Vec3<Scalar> limit_ = Vec3<Scalar>::Zero();
+  Vec3<Scalar> integral_ = Vec3<Scalar>::Zero();
   Scalar kp_z_{};
   Scalar kd_z_{};
   Mat4<Scalar> mixer_;

@@ -1,9 +1,10 @@
 #pragma once
 /// @file presets.hpp
 /// @brief The paper's testbed (Table 1), its gains (Table 2) and its PWM map (eq. 35) as
-/// named constexpr presets.
+/// named constexpr presets, and a tuned preset for the same vehicle.
 ///
-/// Units as in params.hpp: SI, rotor speed in rpm, squared speed in rpm^2.
+/// Units as in params.hpp: SI, rotor speed in rpm, squared speed in rpm^2. Every preset
+/// passes its aggregate's validate() (checked by static_assert in the tests).
 
 #include "quadftc/params.hpp"
 
@@ -12,88 +13,90 @@ namespace quadftc::presets {
 /// Table 1 of the paper, with the 0..14,000 rpm rotor range of Section 6.
 template <typename Scalar>
 [[nodiscard]] constexpr VehicleParams<Scalar> paper_testbed() noexcept {
-  return VehicleParams<Scalar>{
-      Scalar(0.308),                                        // mass_kg
-      {Scalar(1.04e-3), Scalar(9.75e-4), Scalar(1.60e-3)},  // inertia_kgm2
-      Scalar(0.115),                                        // arm_length_m
-      Scalar(5.21e-9),                                      // thrust_coeff [N/rpm^2]
-      Scalar(4.75e-11),                                     // torque_coeff [N m/rpm^2]
-      Scalar(9.80665),                                      // gravity_mps2
-      Scalar(0),                                            // rotor_speed_min [rpm]
-      Scalar(14000),                                        // rotor_speed_max [rpm]
-  };
+  VehicleParams<Scalar> v{};
+  v.mass_kg = Scalar(0.308);
+  v.inertia_kgm2 = {Scalar(1.04e-3), Scalar(9.75e-4), Scalar(1.60e-3)};
+  v.arm_length_m = Scalar(0.115);
+  v.thrust_coeff = Scalar(5.21e-9);   // [N/rpm^2]
+  v.torque_coeff = Scalar(4.75e-11);  // [N m/rpm^2]
+  v.gravity_mps2 = Scalar(9.80665);
+  v.rotor_speed_min = Scalar(0);      // [rpm]
+  v.rotor_speed_max = Scalar(14000);  // [rpm]
+  return v;
 }
 
-/// Table 2 of the paper, as published (DESIGN.md §7.2-7.3: with SI units and rpm these
+/// Table 2 of the paper, as published (docs/design.md §5.2-5.3: with SI units and rpm these
 /// gains saturate the rotors almost always).
 template <typename Scalar>
 [[nodiscard]] constexpr BacksteppingGains<Scalar> paper_gains() noexcept {
-  return BacksteppingGains<Scalar>{
-      Scalar(1.0),                                              // c1
-      Scalar(790000.0),                                         // c2
-      {Scalar(1.0), Scalar(1.0), Scalar(1.0), Scalar(1.0)},     // d
-      {Scalar(1.0), Scalar(4200.0), Scalar(4200.0), Scalar(4200.0)},  // k
-  };
+  BacksteppingGains<Scalar> g{};
+  g.c1 = Scalar(1.0);
+  g.c2 = Scalar(790000.0);
+  g.d = {Scalar(1.0), Scalar(1.0), Scalar(1.0), Scalar(1.0)};
+  g.k = {Scalar(1.0), Scalar(4200.0), Scalar(4200.0), Scalar(4200.0)};
+  return g;
 }
 
-/// Table 2's adaptation gains, with Theta = [0, 0.9] (DESIGN.md §7.1: the paper's [0, 1]
-/// lets a column of B_hat vanish).
+/// Table 2's adaptation gains, with Theta = [0, 0.9] (docs/design.md §5.1: the paper's
+/// [0, 1] lets a column of B_hat vanish).
 template <typename Scalar>
 [[nodiscard]] constexpr AdaptationGains<Scalar> paper_adaptation() noexcept {
-  return AdaptationGains<Scalar>{
-      {Scalar(1e-6), Scalar(1e-6), Scalar(1e-6), Scalar(1e-6)},
-      {Scalar(1e-6), Scalar(1e-6), Scalar(1e-6), Scalar(1e-6)},
-      Scalar(0),
-      Scalar(0.9),
-  };
+  AdaptationGains<Scalar> a{};
+  a.sigma_rho = {Scalar(1e-6), Scalar(1e-6), Scalar(1e-6), Scalar(1e-6)};
+  a.sigma_kappa = {Scalar(1e-6), Scalar(1e-6), Scalar(1e-6), Scalar(1e-6)};
+  a.theta_min = Scalar(0);
+  a.theta_max = Scalar(0.9);
+  return a;
 }
 
 /// Eq. (35): P_w [us] = 9.857e-4 Omega [rpm] + 4.584, fitted to 7-19 us pulses. The timer
 /// clock is an STM32F722 APB timer at 108 MHz (TIMxCLK = 2 x PCLK1 at 216 MHz SYSCLK).
 template <typename Scalar>
 [[nodiscard]] constexpr PwmParams<Scalar> paper_pwm() noexcept {
-  return PwmParams<Scalar>{Scalar(9.857e-4), Scalar(4.584), Scalar(108e6)};
+  PwmParams<Scalar> p{};
+  p.slope_us_per_rpm = Scalar(9.857e-4);
+  p.offset_us = Scalar(4.584);
+  p.timer_clock_hz = Scalar(108e6);
+  return p;
 }
 
-/// Backstepping gains for the paper's testbed within its rotor authority (docs/theory.md,
-/// "Tuned preset"). Linearised per axis (r ~ phi / 2): phi_ddot + (k + d/2) phi_dot +
-/// (c2 + k d)/2 phi = 0, independent of J. Roll/pitch: omega_n = 16 rad/s, zeta = 0.98;
+/// Backstepping gains for the paper's testbed within its rotor authority (docs/theory.md
+/// §7). Linearised per axis (r ~ phi / 2): phi_ddot + (k + d/2) phi_dot + (c2 + k d)/2 phi = 0, independent of J. Roll/pitch: omega_n = 16 rad/s, zeta = 0.98;
 /// yaw: omega_n = 3.6 rad/s, zeta = 0.83; altitude: omega_n = 1.7 rad/s, zeta = 0.87.
 template <typename Scalar>
 [[nodiscard]] constexpr BacksteppingGains<Scalar> tuned_gains() noexcept {
-  return BacksteppingGains<Scalar>{
-      Scalar(1),                                            // c1
-      Scalar(16),                                           // c2
-      {Scalar(1), Scalar(31), Scalar(31), Scalar(2)},       // d
-      {Scalar(2), Scalar(16), Scalar(16), Scalar(5)},       // k
-  };
+  BacksteppingGains<Scalar> g{};
+  g.c1 = Scalar(1);
+  g.c2 = Scalar(16);
+  g.d = {Scalar(1), Scalar(31), Scalar(31), Scalar(2)};
+  g.k = {Scalar(2), Scalar(16), Scalar(16), Scalar(5)};
+  return g;
 }
 
-/// Adaptation gains for tuned_gains (docs/theory.md): after a 20 % roll/pitch-rotor fault at
-/// hover theta_rho_hat covers about 60 % of the way in 1 s; a healthy 20 deg tilt recovery
-/// moves it by less than 0.05. Theta = [0, 0.9].
+/// Adaptation gains for tuned_gains, Theta = [0, 0.9]; docs/theory.md §7 gives how fast
+/// they learn a fault and how little a healthy manoeuvre moves them.
 template <typename Scalar>
 [[nodiscard]] constexpr AdaptationGains<Scalar> tuned_adaptation() noexcept {
-  return AdaptationGains<Scalar>{
-      {Scalar(1.5e-3), Scalar(1.5e-3), Scalar(1.5e-3), Scalar(1.5e-3)},
-      {Scalar(0.2), Scalar(0.2), Scalar(0.2), Scalar(0.2)},
-      Scalar(0),
-      Scalar(0.9),
-  };
+  AdaptationGains<Scalar> a{};
+  a.sigma_rho = {Scalar(1.5e-3), Scalar(1.5e-3), Scalar(1.5e-3), Scalar(1.5e-3)};
+  a.sigma_kappa = {Scalar(0.2), Scalar(0.2), Scalar(0.2), Scalar(0.2)};
+  a.theta_min = Scalar(0);
+  a.theta_max = Scalar(0.9);
+  return a;
 }
 
 /// PID baseline with the same linear roll/pitch/yaw/altitude bandwidth as tuned_gains,
 /// plus a bounded integrator (docs/theory.md).
 template <typename Scalar>
 [[nodiscard]] constexpr PidGains<Scalar> tuned_pid() noexcept {
-  return PidGains<Scalar>{
-      {Scalar(256), Scalar(256), Scalar(13)},   // kp [1/s^2]
-      {Scalar(512), Scalar(512), Scalar(6.5)},  // ki [1/s^3]
-      {Scalar(31.5), Scalar(31.5), Scalar(6)},  // kd [1/s]
-      {Scalar(30), Scalar(30), Scalar(3)},      // integral_limit [rad/s^2]
-      Scalar(3),                                // kp_z [1/s^2]
-      Scalar(3),                                // kd_z [1/s]
-  };
+  PidGains<Scalar> g{};
+  g.kp = {Scalar(256), Scalar(256), Scalar(13)};     // [1/s^2]
+  g.ki = {Scalar(512), Scalar(512), Scalar(6.5)};    // [1/s^3]
+  g.kd = {Scalar(31.5), Scalar(31.5), Scalar(6)};    // [1/s]
+  g.integral_limit = {Scalar(30), Scalar(30), Scalar(3)};  // [rad/s^2]
+  g.kp_z = Scalar(3);                                // [1/s^2]
+  g.kd_z = Scalar(3);                                // [1/s]
+  return g;
 }
 
 }  // namespace quadftc::presets

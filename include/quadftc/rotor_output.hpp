@@ -14,11 +14,12 @@
 ///
 /// Bad data: a negative or non-finite squared speed gives the minimum speed and
 /// Status::bad_command; a speed outside [min, max] is clamped with Status::output_clamped.
-/// Bad parameters (non-positive or non-finite slope or clock, non-finite offset, limits
-/// with min < 0 or max <= min, a negative pulse at the minimum speed, or a tick count that
-/// would not fit 32 bits) are replaced field by field with the paper preset (eq. (35),
-/// 108 MHz, 0..14,000 rpm), status() reports Status::bad_params, and every conversion
-/// carries that bit too, so a misconfigured output is visible in every step's status.
+/// Bad parameters (PwmParams::validate(speed_min, speed_max): non-positive or non-finite
+/// slope or clock, non-finite offset, limits not 0 <= min < max, a negative pulse at the
+/// minimum speed, or a tick count that would not fit 32 bits) are refused, never replaced
+/// (docs/design.md §8): every parameter stays 0, so every command is speed 0, pulse 0 us,
+/// 0 ticks (no pulse: an ESC does not arm); status() and every command report
+/// Status::bad_params, and config_errors() names the fields.
 
 #include <array>
 #include <cmath>
@@ -26,7 +27,6 @@
 #include <cstdint>
 
 #include "quadftc/params.hpp"
-#include "quadftc/presets.hpp"
 #include "quadftc/status.hpp"
 #include "quadftc/types.hpp"
 
@@ -59,32 +59,18 @@ class RotorOutput {
  public:
   /// @param pwm  eq. (35) map and timer clock
   /// @param speed_min, speed_max  rotor speed limits (rpm for the paper presets)
-  RotorOutput(const PwmParams<Scalar>& pwm, Scalar speed_min, Scalar speed_max) noexcept {
-    const PwmParams<Scalar> paper = presets::paper_pwm<Scalar>();
-    const VehicleParams<Scalar> testbed = presets::paper_testbed<Scalar>();
+  RotorOutput(const PwmParams<Scalar>& pwm, Scalar speed_min, Scalar speed_max) noexcept
+      : errors_(pwm.validate(speed_min, speed_max)) {
+    if (!is_valid(errors_)) {
+      // Refused: every parameter stays 0, so every command is speed 0, pulse 0 us, 0 ticks.
+      status_ = Status::bad_params;
+      return;
+    }
     slope_ = pwm.slope_us_per_rpm;
     offset_ = pwm.offset_us;
     clock_hz_ = pwm.timer_clock_hz;
     speed_min_ = speed_min;
     speed_max_ = speed_max;
-    if (!(std::isfinite(slope_) && slope_ > Scalar(0))) fallback(slope_, paper.slope_us_per_rpm);
-    if (!std::isfinite(offset_)) fallback(offset_, paper.offset_us);
-    if (!(std::isfinite(clock_hz_) && clock_hz_ > Scalar(0))) fallback(clock_hz_, paper.timer_clock_hz);
-    if (!(std::isfinite(speed_min_) && std::isfinite(speed_max_) && speed_min_ >= Scalar(0) &&
-          speed_max_ > speed_min_)) {
-      fallback(speed_min_, testbed.rotor_speed_min);
-      fallback(speed_max_, testbed.rotor_speed_max);
-    }
-    // The pulse range must be non-negative and its ticks must fit 32 bits.
-    const Scalar tick_limit = Scalar(4.0e9);
-    if (!(slope_ * speed_min_ + offset_ >= Scalar(0)) ||
-        !((slope_ * speed_max_ + offset_) * (clock_hz_ / Scalar(1e6)) < tick_limit)) {
-      fallback(slope_, paper.slope_us_per_rpm);
-      fallback(offset_, paper.offset_us);
-      fallback(clock_hz_, paper.timer_clock_hz);
-      fallback(speed_min_, testbed.rotor_speed_min);
-      fallback(speed_max_, testbed.rotor_speed_max);
-    }
     ticks_per_us_ = clock_hz_ / Scalar(1e6);
     us_per_tick_ = Scalar(1) / ticks_per_us_;
     rpm_per_us_ = Scalar(1) / slope_;
@@ -94,13 +80,36 @@ class RotorOutput {
   RotorOutput(const PwmParams<Scalar>& pwm, const VehicleParams<Scalar>& vehicle) noexcept
       : RotorOutput(pwm, vehicle.rotor_speed_min, vehicle.rotor_speed_max) {}
 
-  /// Status::bad_params when construction replaced a parameter, Status::ok otherwise.
+  /// Status::bad_params when the configuration was refused, Status::ok otherwise.
   [[nodiscard]] Status status() const noexcept { return status_; }
+  /// The fields PwmParams::validate(speed_min, speed_max) named at construction.
+  [[nodiscard]] PwmField config_errors() const noexcept { return errors_; }
 
   [[nodiscard]] Scalar speed_min() const noexcept { return speed_min_; }
   [[nodiscard]] Scalar speed_max() const noexcept { return speed_max_; }
-  /// The parameters in use (after any fallback).
-  [[nodiscard]] PwmParams<Scalar> pwm() const noexcept { return PwmParams<Scalar>{slope_, offset_, clock_hz_}; }
+  /// The parameters in use (all 0 when the configuration was refused).
+  [[nodiscard]] PwmParams<Scalar> pwm() const noexcept {
+    PwmParams<Scalar> p{};
+    p.slope_us_per_rpm = slope_;
+    p.offset_us = offset_;
+    p.timer_clock_hz = clock_hz_;
+    return p;
+  }
+
+  /// Every rotor at speed_min(), its pulse and ticks, with status() (bad_params when the
+  /// configuration was refused: then speed 0, pulse 0 us, 0 ticks, i.e. no pulse at all).
+  /// What AttitudeLoop commands when any stage's configuration is invalid.
+  template <int N>
+  [[nodiscard]] RotorCommands<Scalar, N> minimum_command() const noexcept {
+    static_assert(N > 0 && N <= 32, "rotor output: between 1 and 32 rotors");
+    RotorCommands<Scalar, N> out;
+    out.speed.setConstant(speed_min_);
+    out.pulse_width_us.setConstant(pulse_width_us(speed_min_));
+    out.compare_ticks.fill(to_ticks(pulse_width_us(speed_min_)));
+    out.clamped = 0u;
+    out.status = status_;
+    return out;
+  }
 
   /// Squared speed -> speed = sqrt, clamped to [min, max]; bad input -> min.
   [[nodiscard]] Scalar speed_from_squared(Scalar speed_sq, Status* status = nullptr) const noexcept {
@@ -174,23 +183,20 @@ class RotorOutput {
   [[nodiscard]] static constexpr Scalar squared(Scalar speed) noexcept { return speed * speed; }
 
  private:
-  void fallback(Scalar& field, Scalar value) noexcept {
-    field = value;
-    status_ |= Status::bad_params;
-  }
   [[nodiscard]] std::uint32_t to_ticks(Scalar pulse_us) const noexcept {
     // pulse_us is in the checked range, so the product is in [0, 4e9): the cast is defined.
     return static_cast<std::uint32_t>(pulse_us * ticks_per_us_ + Scalar(0.5));
   }
 
-  Scalar slope_;
-  Scalar offset_;
-  Scalar clock_hz_;
-  Scalar speed_min_;
-  Scalar speed_max_;
-  Scalar ticks_per_us_;
-  Scalar us_per_tick_;
-  Scalar rpm_per_us_;
+  PwmField errors_ = PwmField::none;
+  Scalar slope_ = Scalar(0);
+  Scalar offset_ = Scalar(0);
+  Scalar clock_hz_ = Scalar(0);
+  Scalar speed_min_ = Scalar(0);
+  Scalar speed_max_ = Scalar(0);
+  Scalar ticks_per_us_ = Scalar(0);
+  Scalar us_per_tick_ = Scalar(0);
+  Scalar rpm_per_us_ = Scalar(0);
   Status status_ = Status::ok;
 };
 

@@ -2,11 +2,19 @@
 /// @file status.hpp
 /// @brief The one status word every quadftc step reports bad data and degraded modes with.
 ///
-/// Error tiers (STYLE.md): shapes are checked with static_assert, programming errors with
-/// QUADFTC_ASSERT (detail/assert.hpp), and bad data in flight in-band: the step degrades
-/// safely, keeps a defined and finite output, and raises one or more of these bits. A step
-/// returns the OR of the bits it raised; Status::ok (0) means nothing unusual happened.
-/// The bits are disjoint across modules, so AttitudeLoop can OR every stage into one word.
+/// Error tiers (docs/design.md §9): shapes and the Controller concept are checked with
+/// static_assert, programming errors with QUADFTC_ASSERT (detail/assert.hpp), bad
+/// configuration by each parameter aggregate's validate() (which names the fields), and
+/// bad data in flight in-band: the step degrades safely, keeps a defined and finite
+/// output, and raises one or more of these bits. A step returns the OR of the bits it
+/// raised; Status::ok (0) means nothing unusual happened. The bits are disjoint across
+/// modules, so AttitudeLoop can OR every stage into one word.
+///
+/// The word holds only in-flight degradation bits, plus one configuration bit,
+/// bad_params: an object built from configuration its validate() rejects refuses to run
+/// (safe outputs: zero wrench, rotors at their minimum) and raises bad_params from
+/// status() and on every step. Which field was wrong is validate()'s answer, not the
+/// status word's.
 
 #include <cstdint>
 
@@ -23,8 +31,9 @@ enum class Status : std::uint32_t {
   // Control laws (backstepping.hpp, adaptive_ftc.hpp, pid.hpp)
   bad_state = 1u << 4,     ///< non-finite or non-unit state: normalised or replaced by a safe value
   bad_setpoint = 1u << 5,  ///< non-finite or non-unit setpoint: normalised or replaced
-  tilt_limited = 1u << 6,  ///< R33 bounded away from 0 in U = m g / R33 (DESIGN §7.4)
-  bad_params = 1u << 7,    ///< a gain, mass or inertia was non-positive or non-finite
+  tilt_limited = 1u << 6,  ///< R33 bounded away from 0 in U = m g / R33 (docs/design.md §5.4)
+  // Configuration (every stage)
+  bad_params = 1u << 7,  ///< configuration rejected by validate(): the object refuses to run
   // Allocation (allocation.hpp)
   allocation_singular = 1u << 8,  ///< effectiveness singular or ill-conditioned: guarded solve
   rotor_saturated = 1u << 9,      ///< at least one rotor clipped to its speed limits

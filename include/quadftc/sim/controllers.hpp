@@ -8,6 +8,7 @@
 
 #include "quadftc/adaptive_ftc.hpp"
 #include "quadftc/backstepping.hpp"
+#include "quadftc/controller.hpp"
 #include "quadftc/mixer.hpp"
 #include "quadftc/pid.hpp"
 #include "quadftc/presets.hpp"
@@ -45,15 +46,10 @@ template <typename Scalar>
                                paper ? presets::paper_adaptation<Scalar>() : presets::tuned_adaptation<Scalar>());
 }
 
-template <typename Scalar>
-[[nodiscard]] inline Scalar controller_theta_max(const AdaptiveFtc<Scalar>& c) noexcept {
-  return c.theta_max();
-}
-
-/// Upper bound of the estimate set (0 for controllers that do not adapt).
-template <typename Scalar>
-[[nodiscard]] inline Scalar controller_theta_max(const NominalBackstepping<Scalar>&) noexcept {
-  return Scalar(0);
+/// Upper bound of the estimate set (0 for controllers without estimates, has_estimates_v).
+template <typename Scalar, typename Controller>
+[[nodiscard]] inline Scalar controller_theta_max(const Controller& c) noexcept {
+  return estimates_of<Scalar>(c).theta_max;
 }
 
 /// PID baseline (the paper's Fig. 11), allocated with the healthy mixer. The paper does not
@@ -63,11 +59,6 @@ template <typename Scalar>
 [[nodiscard]] inline PidAttitude<Scalar> make_pid(bool altitude) noexcept {
   const VehicleParams<Scalar> v = presets::paper_testbed<Scalar>();
   return PidAttitude<Scalar>(v, presets::tuned_pid<Scalar>(), plus_mixer<Scalar>(v), law_options<Scalar>(altitude));
-}
-
-template <typename Scalar>
-[[nodiscard]] inline Scalar controller_theta_max(const PidAttitude<Scalar>&) noexcept {
-  return Scalar(0);
 }
 
 }  // namespace quadftc::sim
