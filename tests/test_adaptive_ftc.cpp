@@ -241,16 +241,30 @@ TYPED_TEST(AdaptiveFtcTest, BadInputAndParameters) {
   bad.z(0) = nan;
   EXPECT_TRUE(quadftc::has(ftc.adapt(bad, a, S(1e-3)), Status::adaptation_frozen));
   EXPECT_TRUE(quadftc::all_finite(ftc.theta_rho_hat()) && quadftc::all_finite(ftc.effectiveness()));
-  // Bad construction: negative / NaN sigma, theta_max >= 1, non-finite mixer.
+  // Bad construction: negative / NaN sigma, theta_max >= 1, non-finite mixer. Refused, not
+  // replaced (docs/design.md §8): the estimates stay at 0, B_hat is zero (no finite M was
+  // given), compute() demands nothing and adapt() changes nothing.
   AdaptationGains<S> g = this->gains(S(-1), nan, S(0), S(1));
+  EXPECT_EQ(g.validate(), quadftc::AdaptationGainsField::sigma_rho | quadftc::AdaptationGainsField::sigma_kappa |
+                              quadftc::AdaptationGainsField::theta_max);
   Mat4<S> m = this->M;
   m(2, 1) = nan;
   AdaptiveFtc<S> broken(this->vehicle, quadftc::presets::tuned_gains<S>(), g, m);
-  EXPECT_TRUE(quadftc::has(broken.status(), Status::bad_params));
-  EXPECT_LT(broken.theta_max(), S(1));
-  EXPECT_TRUE(quadftc::all_finite(broken.effectiveness()));
-  (void)broken.adapt(out, a, S(1e-3));
-  EXPECT_TRUE(quadftc::all_finite(broken.theta_rho_hat()));
+  EXPECT_EQ(broken.status(), Status::bad_params);
+  EXPECT_EQ(broken.theta_max(), S(0));
+  EXPECT_EQ(broken.effectiveness(), Mat4<S>::Zero());
+  const LawOutput<S> refused = broken.compute(VehicleState<S>{quadftc::from_euler_zyx<S>(S(0.3), S(0), S(0)),
+                                                              Vec3<S>::Zero(), S(0), S(0)},
+                                              quadftc::Setpoint<S>{quadftc::Quat<S>::Identity(), S(0)});
+  EXPECT_EQ(refused.wrench, Vec4<S>::Zero());
+  EXPECT_EQ(refused.status, Status::bad_params);
+  EXPECT_EQ(broken.adapt(out, a, S(1e-3)), Status::bad_params);
+  EXPECT_EQ(broken.theta_rho_hat(), Vec4<S>::Zero());
+  EXPECT_EQ(broken.theta_kappa_hat(), Vec4<S>::Zero());
+  // Valid gains with a bad mixer alone are refused too; B_hat stays finite.
+  AdaptiveFtc<S> bad_mixer(this->vehicle, quadftc::presets::tuned_gains<S>(), quadftc::presets::tuned_adaptation<S>(), m);
+  EXPECT_EQ(bad_mixer.status(), Status::bad_params);
+  EXPECT_TRUE(quadftc::all_finite(bad_mixer.effectiveness()));
 }
 
 // Closed loop with a constant fault from t = 0 (alpha = beta = (0.8, 0.9, 1, 1)), level at

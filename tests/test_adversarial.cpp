@@ -331,21 +331,23 @@ TEST(BadInputContract, LawsSanitiseStateAndSetpointAndStayFinite) {
   EXPECT_TRUE(quadftc::all_finite(o5.wrench));
 }
 
-TEST(BadInputContract, ConstructionReplacesNonPositiveParameters) {
+TEST(BadInputContract, ConstructionRefusesNonPositiveParameters) {
   auto v = quadftc::presets::paper_testbed<S>();
   v.inertia_kgm2[1] = S(0);
   v.mass_kg = S(-1);
   auto g = quadftc::presets::tuned_gains<S>();
   g.k[2] = std::numeric_limits<S>::quiet_NaN();
   const quadftc::NominalBackstepping<S> nominal(v, g, quadftc::plus_mixer(quadftc::presets::paper_testbed<S>()));
-  EXPECT_TRUE(quadftc::has(nominal.status(), Status::bad_params));
-  EXPECT_EQ(nominal.law().mass_kg(), quadftc::presets::paper_testbed<S>().mass_kg);
-  EXPECT_EQ(nominal.law().inertia_kgm2()(1), quadftc::presets::paper_testbed<S>().inertia_kgm2[1]);
+  EXPECT_EQ(nominal.status(), Status::bad_params);
+  // Refused, not replaced by the testbed's values (docs/design.md §8).
+  EXPECT_NE(nominal.law().mass_kg(), quadftc::presets::paper_testbed<S>().mass_kg);
+  EXPECT_NE(nominal.law().inertia_kgm2()(1), quadftc::presets::paper_testbed<S>().inertia_kgm2[1]);
   auto a = quadftc::presets::tuned_adaptation<S>();
   a.theta_max = S(1);  // would let a column of B_hat vanish
+  EXPECT_EQ(a.validate(), quadftc::AdaptationGainsField::theta_max);
   const quadftc::AdaptiveFtc<S> adaptive(quadftc::presets::paper_testbed<S>(), quadftc::presets::tuned_gains<S>(), a,
                                          quadftc::plus_mixer(quadftc::presets::paper_testbed<S>()));
-  EXPECT_TRUE(quadftc::has(adaptive.status(), Status::bad_params));
+  EXPECT_EQ(adaptive.status(), Status::bad_params);
   EXPECT_LT(adaptive.theta_max(), S(1));
 }
 

@@ -487,11 +487,20 @@ TYPED_TEST(BacksteppingTest, BadInputGivesFiniteOutputAndFlags) {
   EXPECT_NEAR(out.error.w(), q.w(), per_type<S>(1e-6, 1e-14));
 }
 
-TYPED_TEST(BacksteppingTest, BadParametersAreReplacedAndReported) {
+// Invalid configuration is refused, never replaced (docs/design.md §8): the law reports
+// bad_params and commands nothing (zero wrench), where the valid law commands hover thrust
+// and a restoring torque for the same state.
+TYPED_TEST(BacksteppingTest, BadParametersAreRefusedAndReported) {
   using S = TypeParam;
   VehicleParams<S> v = this->vehicle;
   BacksteppingGains<S> g = this->gains;
-  EXPECT_EQ(BacksteppingLaw<S>(v, g).status(), Status::ok);
+  const VehicleState<S> x = state_of<S>(euler_deg<S>(20, 0, 0), Vec3<S>::Zero());
+  const Setpoint<S> level{Quat<S>::Identity(), S(0)};
+  BacksteppingLaw<S> good(v, g);
+  EXPECT_EQ(good.status(), Status::ok);
+  const LawOutput<S> flying = good.compute(x, level);
+  EXPECT_GT(flying.wrench(0), S(0));
+  EXPECT_LT(flying.wrench(1), S(0));  // 20 deg right roll: negative roll torque
   v.mass_kg = S(-1);
   v.inertia_kgm2[1] = std::numeric_limits<S>::quiet_NaN();
   g.c2 = S(0);
@@ -499,32 +508,41 @@ TYPED_TEST(BacksteppingTest, BadParametersAreReplacedAndReported) {
   BacksteppingOptions<S> o;
   o.min_r33 = S(2);
   o.hysteresis_margin = S(-1);
+  EXPECT_EQ(v.validate(), quadftc::VehicleField::mass_kg | quadftc::VehicleField::inertia_kgm2);
+  EXPECT_EQ(g.validate(), quadftc::BacksteppingGainsField::c2 | quadftc::BacksteppingGainsField::k);
+  EXPECT_EQ(o.validate(),
+            quadftc::BacksteppingOptionsField::min_r33 | quadftc::BacksteppingOptionsField::hysteresis_margin);
   BacksteppingLaw<S> law(v, g, o);
   EXPECT_EQ(law.status(), Status::bad_params);
-  EXPECT_EQ(law.mass_kg(), this->vehicle.mass_kg);
-  EXPECT_EQ(law.inertia_kgm2().y(), this->vehicle.inertia_kgm2[1]);
-  EXPECT_EQ(law.c2(), this->gains.c2);
-  EXPECT_EQ(law.k()(3), this->gains.k[3]);
-  EXPECT_GT(law.options().min_r33, S(0));
-  EXPECT_LE(law.options().min_r33, S(1));
-  const LawOutput<S> out = law.compute(state_of<S>(euler_deg<S>(20, 0, 0), Vec3<S>::Zero()), Setpoint<S>{Quat<S>::Identity(), S(0)});
-  EXPECT_TRUE(quadftc::all_finite(out.wrench));
+  // Nothing of the preset or of the given values is flown: the law holds zeros.
+  EXPECT_EQ(law.mass_kg(), S(0));
+  EXPECT_EQ(law.c2(), S(0));
+  const LawOutput<S> out = law.compute(x, level);
+  EXPECT_EQ(out.status, Status::bad_params);
+  EXPECT_EQ(out.wrench, Vec4<S>::Zero());
+  EXPECT_EQ(out.z, Vec4<S>::Zero());
+  EXPECT_EQ(out.g2, Vec4<S>::Zero());
+  EXPECT_TRUE(quadftc::all_finite(out.stabilising));
+  EXPECT_EQ(law.lyapunov(out), S(0));
 }
 
 // Positive but unphysical values (a subnormal inertia, a mass near the scalar's range) would
-// make 1/J or m g overflow: they are outside the physical range and replaced (fuzz finding).
-TYPED_TEST(BacksteppingTest, UnphysicalParametersAreReplaced) {
+// make 1/J or m g overflow: they are outside the physical range, named by validate() and
+// refused (fuzz finding).
+TYPED_TEST(BacksteppingTest, UnphysicalParametersAreRefused) {
   using S = TypeParam;
   VehicleParams<S> v = this->vehicle;
   v.inertia_kgm2[2] = std::numeric_limits<S>::denorm_min();
   v.mass_kg = std::numeric_limits<S>::max() / S(4);
-  BacksteppingLaw<S> law(v, this->gains, BacksteppingOptions<S>{ControlMode::altitude_attitude});
+  EXPECT_EQ(v.validate(), quadftc::VehicleField::mass_kg | quadftc::VehicleField::inertia_kgm2);
+  BacksteppingOptions<S> o;
+  o.mode = ControlMode::altitude_attitude;
+  BacksteppingLaw<S> law(v, this->gains, o);
   EXPECT_EQ(law.status(), Status::bad_params);
-  EXPECT_EQ(law.inertia_kgm2().z(), this->vehicle.inertia_kgm2[2]);
-  EXPECT_EQ(law.mass_kg(), this->vehicle.mass_kg);
   const LawOutput<S> out = law.compute(state_of<S>(euler_deg<S>(70, 10, 0), Vec3<S>(S(3), S(-2), S(1))),
                                        Setpoint<S>{Quat<S>::Identity(), S(-1)});
-  EXPECT_TRUE(quadftc::all_finite(out.wrench) && quadftc::all_finite(out.g2) && quadftc::all_finite(out.z));
+  EXPECT_EQ(out.wrench, Vec4<S>::Zero());
+  EXPECT_TRUE(quadftc::all_finite(out.g2) && quadftc::all_finite(out.z));
 }
 
 TYPED_TEST(BacksteppingTest, NominalControllerAllocatesWithHealthyMixer) {
@@ -540,7 +558,9 @@ TYPED_TEST(BacksteppingTest, NominalControllerAllocatesWithHealthyMixer) {
   EXPECT_EQ(a.wrench, law.compute(x, sp).wrench);
   const int dummy_allocation = 0;
   EXPECT_EQ(ctrl.adapt(a, dummy_allocation, S(1e-3)), Status::ok);
-  EXPECT_EQ(ctrl.theta_rho_hat(), Vec4<S>::Zero());
+  static_assert(quadftc::is_controller_v<quadftc::NominalBackstepping<S>, S>, "nominal models the Controller concept");
+  static_assert(!quadftc::has_estimates_v<quadftc::NominalBackstepping<S>, S>, "nominal carries no estimates");
+  EXPECT_EQ(quadftc::estimates_of<S>(ctrl).theta_rho_hat, Vec4<S>::Zero());
   EXPECT_EQ(ctrl.lyapunov(a), law.lyapunov(a));
 }
 

@@ -548,6 +548,38 @@ TYPED_TEST(MadgwickTest, BadInitAndResetInputs) {
   EXPECT_EQ(f.params().beta, S(0.2));
 }
 
+// Invalid settings at construction are refused, never replaced by the defaults
+// (docs/design.md §8): validate() names the field, status() reports bad_params, every update
+// and init is refused with the state held, until set_params() installs valid settings.
+TYPED_TEST(MadgwickTest, InvalidSettingsAreRefusedUntilReplaced) {
+  using S = TypeParam;
+  using quadftc::MadgwickField;
+  const S nan = std::numeric_limits<S>::quiet_NaN();
+  MadgwickParams<S> p;
+  p.beta = nan;
+  EXPECT_EQ(p.validate(), MadgwickField::beta);
+  p.beta = S(0.1);
+  p.max_dt_s = S(-1);
+  EXPECT_EQ(p.validate(), MadgwickField::max_dt_s);
+  p.max_dt_s = S(0.1);
+  p.frame = static_cast<EarthFrame>(7);
+  EXPECT_EQ(p.validate(), MadgwickField::frame);
+  EXPECT_STREQ(quadftc::field_name(p.validate()), "frame");
+  Madgwick<S> f(p);
+  EXPECT_EQ(f.status(), Status::bad_params);
+  const Vec3<S> gyro(S(1), S(0), S(0));
+  const Vec3<S> accel(S(0), S(0), S(-9.81));
+  const Vec3<S> tilted(S(0), S(-4), S(-9));
+  EXPECT_EQ(f.update_imu(gyro, accel, S(1e-3)), Status::bad_params);
+  EXPECT_EQ(f.update_marg(gyro, accel, Vec3<S>(S(1), S(0), S(1)), S(1e-3)), Status::bad_params);
+  EXPECT_EQ(f.init_from_accel(tilted), Status::bad_params);
+  EXPECT_TRUE(quadftc::to_wxyz(f.attitude()) == quadftc::to_wxyz(Quat<S>::Identity()));
+  EXPECT_EQ(f.set_params(MadgwickParams<S>{}), Status::ok);
+  EXPECT_EQ(f.status(), Status::ok);
+  EXPECT_EQ(f.update_imu(gyro, accel, S(1e-3)), Status::ok);
+  EXPECT_GT(f.attitude().x(), S(0));  // a positive roll rate turned the estimate
+}
+
 // Random mixtures of good and bad samples: the attitude is always finite and unit.
 TYPED_TEST(MadgwickTest, AttitudeStaysUnitUnderGarbage) {
   using S = TypeParam;

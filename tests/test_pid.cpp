@@ -180,14 +180,28 @@ TYPED_TEST(PidTest, BadInputAndParameters) {
   EXPECT_TRUE(quadftc::has(out.status, Status::bad_setpoint));
   EXPECT_TRUE(quadftc::has(out.status, Status::tilt_limited));
   EXPECT_TRUE(quadftc::all_finite(out.wrench));
+  // Bad gains are refused, not replaced (docs/design.md §8): validate() names them, the PID
+  // reports bad_params, demands nothing (the valid PID demands a restoring torque for the
+  // same tilt) and integrates nothing.
   PidGains<S> g = this->gains;
   g.kp[0] = S(-1);
   g.ki[2] = nan;
+  EXPECT_EQ(g.validate(), quadftc::PidGainsField::kp | quadftc::PidGainsField::ki);
   PidAttitude<S> broken(this->vehicle, g, this->M);
   EXPECT_EQ(broken.status(), Status::bad_params);
-  EXPECT_TRUE(quadftc::all_finite(
-      broken.compute(VehicleState<S>{Quat<S>::Identity(), Vec3<S>::Zero(), S(0), S(0)}, Setpoint<S>{Quat<S>::Identity(), S(0)})
-          .wrench));
+  const VehicleState<S> tilted{quadftc::from_euler_zyx<S>(S(0.3), S(0), S(0)), Vec3<S>::Zero(), S(0), S(0)};
+  const Setpoint<S> level{Quat<S>::Identity(), S(0)};
+  EXPECT_LT(pid.compute(tilted, level).wrench(1), S(0));
+  const LawOutput<S> refused = broken.compute(tilted, level);
+  EXPECT_EQ(refused.wrench, Vec4<S>::Zero());
+  EXPECT_EQ(refused.status, Status::bad_params);
+  Allocation<S> none{};
+  none.omega_sq.setZero();
+  none.unallocated.setZero();
+  LawOutput<S> err = refused;
+  err.z << S(0), S(0.1), S(0.1), S(0.1);
+  EXPECT_EQ(broken.adapt(err, none, S(1e-3)), Status::bad_params);
+  EXPECT_EQ(broken.integral(), Vec3<S>::Zero());
 }
 
 TYPED_TEST(PidTest, NoHeapUse) {

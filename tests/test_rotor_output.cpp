@@ -4,11 +4,13 @@
 
 #include "quadftc/rotor_output.hpp"
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <random>
 
+#include "quadftc/presets.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -169,47 +171,81 @@ TYPED_TEST(RotorOutputTest, VectorFormReportsPerRotor) {
   EXPECT_TRUE(quadftc::all_finite(c.pulse_width_us));
 }
 
-TYPED_TEST(RotorOutputTest, BadParametersFallBackAndAreReported) {
+// Invalid configuration is refused, never replaced (docs/design.md §8): validate() names
+// the field, status() and every command carry bad_params, and every command is speed 0,
+// pulse 0 us, 0 ticks (no pulse at all).
+TYPED_TEST(RotorOutputTest, BadParametersAreRefusedAndReported) {
   using S = TypeParam;
+  using quadftc::PwmField;
   const S nan = std::numeric_limits<S>::quiet_NaN();
   const PwmParams<S> paper = quadftc::presets::paper_pwm<S>();
   struct Case {
-    PwmParams<S> pwm;
+    S slope, offset, clock;
     S min, max;
+    PwmField named;
   };
   const Case cases[] = {
-      {{S(0), S(4.584), S(108e6)}, S(0), S(14000)},          // zero slope
-      {{S(-1e-3), S(4.584), S(108e6)}, S(0), S(14000)},      // negative slope
-      {{nan, S(4.584), S(108e6)}, S(0), S(14000)},           // NaN slope
-      {{S(9.857e-4), nan, S(108e6)}, S(0), S(14000)},        // NaN offset
-      {{S(9.857e-4), S(4.584), S(0)}, S(0), S(14000)},       // zero clock
-      {{S(9.857e-4), S(4.584), S(-1)}, S(0), S(14000)},      // negative clock
-      {{S(9.857e-4), S(4.584), S(108e6)}, S(14000), S(0)},   // min > max
-      {{S(9.857e-4), S(4.584), S(108e6)}, S(-10), S(14000)}, // negative min
-      {{S(9.857e-4), S(-10), S(108e6)}, S(0), S(14000)},     // negative pulse at min
-      {{S(9.857e-4), S(4.584), S(1e18)}, S(0), S(14000)},    // ticks overflow 32 bits
+      {S(0), S(4.584), S(108e6), S(0), S(14000), PwmField::slope_us_per_rpm},      // zero slope
+      {S(-1e-3), S(4.584), S(108e6), S(0), S(14000), PwmField::slope_us_per_rpm},  // negative slope
+      {nan, S(4.584), S(108e6), S(0), S(14000), PwmField::slope_us_per_rpm},       // NaN slope
+      {S(9.857e-4), nan, S(108e6), S(0), S(14000), PwmField::offset_us},           // NaN offset
+      {S(9.857e-4), S(4.584), S(0), S(0), S(14000), PwmField::timer_clock_hz},     // zero clock
+      {S(9.857e-4), S(4.584), S(-1), S(0), S(14000), PwmField::timer_clock_hz},    // negative clock
+      {S(9.857e-4), S(4.584), S(108e6), S(14000), S(0), PwmField::speed_range},    // min > max
+      {S(9.857e-4), S(4.584), S(108e6), S(-10), S(14000), PwmField::speed_range},  // negative min
+      {S(9.857e-4), S(-10), S(108e6), S(0), S(14000), PwmField::pulse_range},      // negative pulse at min
+      {S(9.857e-4), S(4.584), S(1e18), S(0), S(14000), PwmField::pulse_range},     // ticks overflow 32 bits
   };
   for (const Case& k : cases) {
-    RotorOutput<S> o(k.pwm, k.min, k.max);
-    EXPECT_TRUE(quadftc::has(o.status(), Status::bad_params));
+    PwmParams<S> pwm{};
+    pwm.slope_us_per_rpm = k.slope;
+    pwm.offset_us = k.offset;
+    pwm.timer_clock_hz = k.clock;
+    EXPECT_EQ(pwm.validate(k.min, k.max), k.named) << quadftc::field_name(k.named);
+    RotorOutput<S> o(pwm, k.min, k.max);
+    EXPECT_EQ(o.status(), Status::bad_params);
+    EXPECT_EQ(o.config_errors(), k.named);
     const PwmParams<S> used = o.pwm();
-    EXPECT_TRUE(std::isfinite(used.slope_us_per_rpm) && used.slope_us_per_rpm > S(0));
-    EXPECT_TRUE(std::isfinite(used.timer_clock_hz) && used.timer_clock_hz > S(0));
-    EXPECT_TRUE(std::isfinite(used.offset_us));
-    EXPECT_LT(o.speed_min(), o.speed_max());
+    EXPECT_EQ(used.slope_us_per_rpm, S(0));
+    EXPECT_EQ(used.timer_clock_hz, S(0));
+    EXPECT_EQ(used.offset_us, S(0));
     for (const S sq : {S(0), S(5e7), S(1e9), S(-1), nan}) {
       const auto c = o.command(sq);
-      EXPECT_TRUE(std::isfinite(c.speed) && std::isfinite(c.pulse_width_us));
-      EXPECT_GE(c.speed, o.speed_min());
-      EXPECT_LE(c.speed, o.speed_max());
+      EXPECT_EQ(c.speed, S(0));
+      EXPECT_EQ(c.pulse_width_us, S(0));
+      EXPECT_EQ(c.compare_ticks, 0u);
       EXPECT_TRUE(quadftc::has(c.status, Status::bad_params));
     }
+    const auto all = o.template minimum_command<4>();
+    EXPECT_EQ(all.compare_ticks, (std::array<std::uint32_t, 4>{}));
+    EXPECT_EQ(all.status, Status::bad_params);
   }
-  // A single bad field is replaced by the paper's value; the others are kept.
-  RotorOutput<S> o(PwmParams<S>{S(0), S(5), S(84e6)}, S(0), S(14000));
-  EXPECT_EQ(o.pwm().slope_us_per_rpm, paper.slope_us_per_rpm);
-  EXPECT_EQ(o.pwm().offset_us, S(5));
-  EXPECT_EQ(o.pwm().timer_clock_hz, S(84e6));
+  // A single bad field is not replaced by the paper's value: the whole map is refused.
+  PwmParams<S> one_bad = paper;
+  one_bad.slope_us_per_rpm = S(0);
+  RotorOutput<S> o(one_bad, S(0), S(14000));
+  EXPECT_EQ(o.status(), Status::bad_params);
+  EXPECT_NE(o.pwm().slope_us_per_rpm, paper.slope_us_per_rpm);
+  EXPECT_EQ(o.command(S(1e8)).compare_ticks, 0u);
+}
+
+// The minimum command of a valid map: every rotor at speed_min, its eq. (35) pulse,
+// hand-computed ticks, no flags.
+TYPED_TEST(RotorOutputTest, MinimumCommandIsTheLowerLimit) {
+  using S = TypeParam;
+  PwmParams<S> pwm = quadftc::presets::paper_pwm<S>();
+  RotorOutput<S> o(pwm, S(1000), S(14000));
+  EXPECT_EQ(o.status(), Status::ok);
+  const auto c = o.template minimum_command<4>();
+  const double pulse = 9.857e-4 * 1000.0 + 4.584;  // eq. (35) [us]
+  const auto ticks = static_cast<std::uint32_t>(pulse * 108.0 + 0.5);
+  for (int s = 0; s < 4; ++s) {
+    EXPECT_EQ(c.speed(s), S(1000));
+    EXPECT_NEAR(static_cast<double>(c.pulse_width_us(s)), pulse, 1e-5);
+    EXPECT_EQ(c.compare_ticks[static_cast<std::size_t>(s)], ticks);
+  }
+  EXPECT_EQ(c.status, Status::ok);
+  EXPECT_EQ(c.clamped, 0u);
 }
 
 }  // namespace

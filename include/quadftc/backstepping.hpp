@@ -26,6 +26,7 @@
 #include "quadftc/controller.hpp"
 #include "quadftc/detail/law_helpers.hpp"
 #include "quadftc/params.hpp"
+#include "quadftc/presets.hpp"  // kept for callers that reach the presets through this header
 #include "quadftc/quaternion.hpp"
 #include "quadftc/status.hpp"
 #include "quadftc/types.hpp"
@@ -94,8 +95,8 @@ struct BacksteppingOptions {
 
 /// The nominal backstepping law (no allocation): state and setpoint to wrench demand.
 ///
-/// Invariants: a law built from valid configuration (VehicleParams::validate() clean on
-/// VehicleField::rigid_body, BacksteppingGains::validate() and
+/// Invariants: a law built from valid configuration (VehicleParams::validate(),
+/// BacksteppingGains::validate() and
 /// BacksteppingOptions::validate() clean) uses exactly the given values; one built from
 /// invalid configuration holds zeros instead, compute() returns the refused output (zero
 /// wrench, bad_params) and status() reports bad_params (docs/design.md §8). compute()
@@ -103,7 +104,8 @@ struct BacksteppingOptions {
 template <typename Scalar>
 class BacksteppingLaw {
  public:
-  /// @param vehicle mass, inertia and gravity are used (rotor data belongs to the mixer).
+  /// @param vehicle mass, inertia and gravity are used (rotor data belongs to the mixer);
+  ///        the whole aggregate must pass VehicleParams::validate().
   /// @param gains c1, c2, d, k (BacksteppingGains::validate()).
   /// @param options mode, hemisphere switching, hysteresis margin, R33 floor
   ///        (BacksteppingOptions::validate()).

@@ -107,9 +107,6 @@ enum class VehicleField : std::uint16_t {
   gravity_mps2 = 1u << 5,
   rotor_speed_min = 1u << 6,
   rotor_speed_max = 1u << 7,
-  /// The fields the control laws read (mass, inertia, gravity); the rotor fields belong to
-  /// the mixer, the allocator and the rotor output.
-  rigid_body = mass_kg | inertia_kgm2 | gravity_mps2,
 };
 namespace detail {
 template <>

@@ -32,7 +32,7 @@ namespace quadftc {
 /// has no estimates.
 ///
 /// Invariants: built from valid configuration (PidGains::validate(),
-/// BacksteppingOptions::validate(), the rigid-body fields of VehicleParams, a finite
+/// BacksteppingOptions::validate(), VehicleParams::validate(), a finite
 /// mixer) it uses exactly the given values; otherwise it holds zeros, compute() returns
 /// the refused output (zero wrench, bad_params) and status() reports bad_params
 /// (docs/design.md §8). |ki_i I_i| <= integral_limit_i always.

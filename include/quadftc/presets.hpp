@@ -61,7 +61,8 @@ template <typename Scalar>
 }
 
 /// Backstepping gains for the paper's testbed within its rotor authority (docs/theory.md
-/// §7). Linearised per axis (r ~ phi / 2): phi_ddot + (k + d/2) phi_dot + (c2 + k d)/2 phi = 0, independent of J. Roll/pitch: omega_n = 16 rad/s, zeta = 0.98;
+/// §7). Linearised per axis (r ~ phi / 2): phi_ddot + (k + d/2) phi_dot +
+/// (c2 + k d)/2 phi = 0, independent of J. Roll/pitch: omega_n = 16 rad/s, zeta = 0.98;
 /// yaw: omega_n = 3.6 rad/s, zeta = 0.83; altitude: omega_n = 1.7 rad/s, zeta = 0.87.
 template <typename Scalar>
 [[nodiscard]] constexpr BacksteppingGains<Scalar> tuned_gains() noexcept {

@@ -27,6 +27,7 @@
 #include <cstdint>
 
 #include "quadftc/params.hpp"
+#include "quadftc/presets.hpp"  // kept for callers that reach the presets through this header
 #include "quadftc/status.hpp"
 #include "quadftc/types.hpp"
 

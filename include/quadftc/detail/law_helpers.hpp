@@ -123,9 +123,10 @@ template <typename Scalar>
   return all_finite(mixer);
 }
 
-/// Mass, gravity and inertia as the laws use them. from() copies a VehicleParams whose
-/// rigid-body fields (VehicleField::rigid_body) validated; otherwise the model is left
-/// zero (never read: the law refuses to run).
+/// Mass, gravity and inertia as the laws use them. from() copies a VehicleParams that
+/// validates (every field: a vehicle with a wrong arm length or rotor range is a wrong
+/// vehicle, even where a law does not read that field); otherwise the model is left zero
+/// (never read: the law refuses to run).
 template <typename Scalar>
 struct RigidBodyModel {
   Scalar mass_kg = Scalar(0);
@@ -136,7 +137,7 @@ struct RigidBodyModel {
   /// The model, and whether the vehicle's rigid-body fields were valid.
   [[nodiscard]] static RigidBodyModel from(const VehicleParams<Scalar>& v, bool& valid) noexcept {
     RigidBodyModel m;
-    valid = !has(v.validate(), VehicleField::rigid_body);
+    valid = is_valid(v.validate());
     if (!valid) return m;
     m.mass_kg = v.mass_kg;
     m.gravity_mps2 = v.gravity_mps2;
