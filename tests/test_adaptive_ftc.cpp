@@ -242,7 +242,7 @@ TYPED_TEST(AdaptiveFtcTest, BadInputAndParameters) {
   EXPECT_TRUE(quadftc::has(ftc.adapt(bad, a, S(1e-3)), Status::adaptation_frozen));
   EXPECT_TRUE(quadftc::all_finite(ftc.theta_rho_hat()) && quadftc::all_finite(ftc.effectiveness()));
   // Bad construction: negative / NaN sigma, theta_max >= 1, non-finite mixer. Refused, not
-  // replaced (docs/design.md §8): the estimates stay at 0, B_hat is zero (no finite M was
+  // replaced (docs/design.md §10): the estimates stay at 0, B_hat is zero (no finite M was
   // given), compute() demands nothing and adapt() changes nothing.
   AdaptationGains<S> g = this->gains(S(-1), nan, S(0), S(1));
   EXPECT_EQ(g.validate(), quadftc::AdaptationGainsField::sigma_rho | quadftc::AdaptationGainsField::sigma_kappa |
@@ -339,7 +339,7 @@ TYPED_TEST(AdaptiveFtcTest, LyapunovWithThetaTildeIsNonIncreasing) {
               static_cast<double>(worst2));
 }
 
-// DESIGN §7.2-7.3 with Table 2 as published, 1 kHz, true state, rigid body without motor lag,
+// docs/design.md §7.2-7.3 with Table 2 as published, 1 kHz, true state, rigid body without motor lag,
 // from a 0.01 rad roll: (a) without rotor limits the sampled loop is unstable, since
 // k T = 4200 / s * 1 ms = 4.2 > 2 makes the rate error grow by |1 - k T| = 3.2 per step;
 // (b) with the testbed's 0..14,000 rpm the rotors sit on a limit almost every step, the

@@ -1,4 +1,4 @@
-// Adversarial closed loop (issue #6 item 6): the simulated testbed (float, tuned presets,
+// Adversarial closed loop (docs/reliability.md): the simulated testbed (float, tuned presets,
 // attitude mode, rotor 1 at alpha = beta = 0.8 from t = 1 s) under IMU dropouts (samples
 // held, or NaN, for 10-100 ms), gyro saturation at the MPU-9250's +-2000 deg/s range
 // after a rate disturbance, and a rotor stuck at its current speed. For the adaptive,
@@ -339,7 +339,7 @@ TEST(BadInputContract, ConstructionRefusesNonPositiveParameters) {
   g.k[2] = std::numeric_limits<S>::quiet_NaN();
   const quadftc::NominalBackstepping<S> nominal(v, g, quadftc::plus_mixer(quadftc::presets::paper_testbed<S>()));
   EXPECT_EQ(nominal.status(), Status::bad_params);
-  // Refused, not replaced by the testbed's values (docs/design.md §8).
+  // Refused, not replaced by the testbed's values (docs/design.md §10).
   EXPECT_NE(nominal.law().mass_kg(), quadftc::presets::paper_testbed<S>().mass_kg);
   EXPECT_NE(nominal.law().inertia_kgm2()(1), quadftc::presets::paper_testbed<S>().inertia_kgm2[1]);
   auto a = quadftc::presets::tuned_adaptation<S>();

@@ -72,7 +72,7 @@ TYPED_TEST(AllocationTest, StructuredSolveMatchesHandInverseOfPlusFrame) {
     const Vec4<S> w(this->uniform(1.0, 4.0), this->uniform(-0.05, 0.05), this->uniform(-0.05, 0.05),
                     this->uniform(-0.005, 0.005));
     const double u = double(w(0)), tp = double(w(1)), tt = double(w(2)), ty = double(w(3));
-    // Hand inverse of DESIGN §4's M (rotor 1 front, 2 right, 3 rear, 4 left).
+    // Hand inverse of docs/design.md §4's M (rotor 1 front, 2 right, 3 rear, 4 left).
     const Vec4<S> hand(S(u / (4 * rho) + tt / (2 * l * rho) - ty / (4 * kappa)),
                        S(u / (4 * rho) - tp / (2 * l * rho) + ty / (4 * kappa)),
                        S(u / (4 * rho) - tt / (2 * l * rho) - ty / (4 * kappa)),

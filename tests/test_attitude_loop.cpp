@@ -355,7 +355,7 @@ TYPED_TEST(AttitudeLoopTest, NoHeapInAnyStep) {
   EXPECT_EQ(guard.allocations(), 0u);
 }
 
-// Issue #5's RAM target: controller + filter state <= 256 B in float. Met by the nominal
+// The RAM target (docs/theory.md §8): controller + filter state <= 256 B in float. Met by the nominal
 // and PID controllers; the adaptive controller holds two 4 x 4 matrices (M for the
 // regressor, the cached B_hat for allocation) on top of the law, so it is checked against
 // its own composition instead and the miss is reported (docs/theory.md).

@@ -32,7 +32,7 @@ using quadftc::VehicleParams;
 using quadftc::VehicleState;
 using quadftc::test::per_type;
 
-// Plant of DESIGN §3 written independently of the library: p_z_dot = v_z,
+// Plant of docs/design.md §3 written independently of the library: p_z_dot = v_z,
 // v_z_dot = g - R33 U / m, q_dot = 1/2 q (x) (0, omega), J omega_dot = -omega x J omega + tau.
 template <typename S>
 struct Plant {
@@ -487,7 +487,7 @@ TYPED_TEST(BacksteppingTest, BadInputGivesFiniteOutputAndFlags) {
   EXPECT_NEAR(out.error.w(), q.w(), per_type<S>(1e-6, 1e-14));
 }
 
-// Invalid configuration is refused, never replaced (docs/design.md §8): the law reports
+// Invalid configuration is refused, never replaced (docs/design.md §10): the law reports
 // bad_params and commands nothing (zero wrench), where the valid law commands hover thrust
 // and a restoring torque for the same state.
 TYPED_TEST(BacksteppingTest, BadParametersAreRefusedAndReported) {

@@ -1,4 +1,4 @@
-// Fault campaign (issue #6 item 5): adaptive FTC, nominal backstepping and PID, tuned
+// Fault campaign (docs/reliability.md): adaptive FTC, nominal backstepping and PID, tuned
 // presets, float, on the simulated paper testbed in attitude mode. Cases: alpha = beta in
 // {1.0, 0.9, ..., 0.5} on each rotor; every rotor pair at 0.8; alpha != beta; IMU noise x1
 // and x3; a residual (uncalibrated) gyro bias; released at up to 60 deg tilt. Hover
@@ -313,7 +313,7 @@ TEST(FaultCampaign, AllControllersStayFiniteAndReportRecovery) {
   // hover-feasible case except those with a residual gyro bias above the filter gain
   // (Madgwick cannot reject a bias larger than beta; see the document).
   for (const auto& n : adaptive_misses) EXPECT_NE(n.find("gyro bias 1 deg/s"), std::string::npos) << n;
-  // The analysis agrees with DESIGN.md §7.2: alpha_1 = 0.8 needs 13,460 rpm (feasible),
+  // The analysis agrees with docs/design.md §7.2: alpha_1 = 0.8 needs 13,460 rpm (feasible),
   // alpha = 0.7 on one rotor needs more than 14,000 rpm with yaw held.
   Case c08;
   c08.alpha[0] = c08.beta[0] = S(0.8);

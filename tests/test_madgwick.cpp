@@ -414,7 +414,7 @@ TYPED_TEST(MadgwickTest, NedMargMatchesMappedReference) {
 }
 
 // ---------------------------------------------------------------------------------------
-// Bad data (DESIGN §8, issue #2 item 6).
+// Bad data (docs/design.md §8).
 
 template <typename S>
 std::vector<Vec3<S>> bad_vectors() {
@@ -549,7 +549,7 @@ TYPED_TEST(MadgwickTest, BadInitAndResetInputs) {
 }
 
 // Invalid settings at construction are refused, never replaced by the defaults
-// (docs/design.md §8): validate() names the field, status() reports bad_params, every update
+// (docs/design.md §10): validate() names the field, status() reports bad_params, every update
 // and init is refused with the state held, until set_params() installs valid settings.
 TYPED_TEST(MadgwickTest, InvalidSettingsAreRefusedUntilReplaced) {
   using S = TypeParam;

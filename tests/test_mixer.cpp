@@ -1,4 +1,4 @@
-// Tests of mixer.hpp against independent references: DESIGN.md §4's matrix written out by
+// Tests of mixer.hpp against independent references: docs/design.md §4's matrix written out by
 // hand, entry signs derived from rotor positions, and per-rotor forces and torques summed
 // with cross products (r x F) in the test.
 
@@ -19,7 +19,7 @@ using quadftc::Vec3;
 using quadftc::Vec4;
 using quadftc::test::per_type;
 
-/// Bitwise-equal coefficients (exact, as the DESIGN matrix is built from the same products).
+/// Bitwise-equal coefficients (exact, as the matrix of docs/design.md §4 is built from the same products).
 template <typename A, typename B>
 bool same(const Eigen::MatrixBase<A>& a, const Eigen::MatrixBase<B>& b) {
   return (a.array() == b.array()).all();

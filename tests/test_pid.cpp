@@ -180,7 +180,7 @@ TYPED_TEST(PidTest, BadInputAndParameters) {
   EXPECT_TRUE(quadftc::has(out.status, Status::bad_setpoint));
   EXPECT_TRUE(quadftc::has(out.status, Status::tilt_limited));
   EXPECT_TRUE(quadftc::all_finite(out.wrench));
-  // Bad gains are refused, not replaced (docs/design.md §8): validate() names them, the PID
+  // Bad gains are refused, not replaced (docs/design.md §10): validate() names them, the PID
   // reports bad_params, demands nothing (the valid PID demands a restoring torque for the
   // same tilt) and integrates nothing.
   PidGains<S> g = this->gains;

@@ -171,7 +171,7 @@ TYPED_TEST(RotorOutputTest, VectorFormReportsPerRotor) {
   EXPECT_TRUE(quadftc::all_finite(c.pulse_width_us));
 }
 
-// Invalid configuration is refused, never replaced (docs/design.md §8): validate() names
+// Invalid configuration is refused, never replaced (docs/design.md §10): validate() names
 // the field, status() and every command carry bad_params, and every command is speed 0,
 // pulse 0 us, 0 ticks (no pulse at all).
 TYPED_TEST(RotorOutputTest, BadParametersAreRefusedAndReported) {

@@ -78,7 +78,7 @@ TYPED_TEST(SimPlantTest, HoversAtAnalyticHoverSpeed) {
   const auto v = quadftc::presets::paper_testbed<S>();
   // m g / (4 rho) with Table 1: 0.308 * 9.80665 / (4 * 5.21e-9) = 1.4493e8 rpm^2.
   const S hover = std::sqrt(S(0.308) * S(9.80665) / (S(4) * S(5.21e-9)));
-  EXPECT_NEAR(hover, S(12039), S(2));  // DESIGN.md §7.2 quotes 12,041 rpm (rounded g)
+  EXPECT_NEAR(hover, S(12039), S(2));  // docs/design.md §7.2 quotes 12,041 rpm (rounded g)
   Plant<S, 4> plant(quadftc::sim::plant_params<S>(v, quadftc::plus_mixer<S>(v), 2), FaultSchedule<S, 4>{});
   plant.reset(RigidBodyState<S>{}, quadftc::RotorVector<S, 4>::Constant(hover));
   (void)plant.command(quadftc::RotorVector<S, 4>::Constant(hover * hover));
@@ -98,7 +98,7 @@ TYPED_TEST(SimPlantTest, HoversAtAnalyticHoverSpeed) {
 
 TYPED_TEST(SimPlantTest, SingleRotorStepSignsPlusFrame) {
   using S = TypeParam;
-  // The paper's "+" frame (DESIGN.md §4): 1 front, 2 right, 3 rear, 4 left; 1 and 3 turn
+  // The paper's "+" frame (docs/design.md §4): 1 front, 2 right, 3 rear, 4 left; 1 and 3 turn
   // clockwise, 2 and 4 counter-clockwise.
   const std::array<RotorDrawing, 4> drawing{{{0.115, 0.0, true}, {0.0, 0.115, false}, {-0.115, 0.0, true},
                                              {0.0, -0.115, false}}};

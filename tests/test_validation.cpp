@@ -1,4 +1,4 @@
-// Tests of the validation policy (params.hpp, docs/design.md §8) and of the Controller
+// Tests of the validation policy (params.hpp, docs/design.md §10) and of the Controller
 // concept traits (controller.hpp): every field of every parameter aggregate, made invalid
 // alone, is named by validate() (and by nothing else), the object built from it reports
 // bad_params, and an AttitudeLoop built from it commands every rotor to its minimum speed

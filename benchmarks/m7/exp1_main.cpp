@@ -1,6 +1,6 @@
 // The closed-loop exp1 run on the emulated Cortex-M7 (QEMU mps2-an500), float: plant,
 // IMU model, Madgwick, controller, allocation, adaptation, all of it on the target. Prints
-// the recovery metrics of issue #4 as one JSON line; scripts/m7.sh compares them with the
+// the recovery metrics of docs/reproduction.md as one JSON line; scripts/m7.sh compares them with the
 // same run on the host (quadftc_exp1_host). Also reports the instructions per control step
 // of the whole simulation loop (plant included) when run with -icount shift=0.
 

@@ -1,5 +1,5 @@
 #pragma once
-// The closed-loop exp1 run (issue #4: alpha1 = beta1 = 0.8 at t_af = 5 s, 15 s, tuned
+// The closed-loop exp1 run (docs/reproduction.md: alpha1 = beta1 = 0.8 at t_af = 5 s, 15 s, tuned
 // preset, attitude-loop mode, Madgwick in the loop, seed 1), shared by the emulated-M7
 // image (exp1_main.cpp) and the host program (benchmarks/host/exp1_host.cpp), and its
 // metrics as one JSON line formatted by hand, so both print exactly the same way.

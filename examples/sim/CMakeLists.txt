@@ -1,4 +1,4 @@
-# quadftc-sim: the closed-loop simulation CLI (issue #4). Scenarios, plant and metrics live
+# quadftc-sim: the closed-loop simulation CLI (docs/reproduction.md). Scenarios, plant and metrics live
 # in include/quadftc/sim/; this target only parses arguments and writes files.
 add_executable(quadftc-sim main.cpp)
 target_link_libraries(quadftc-sim PRIVATE quadftc::quadftc)

@@ -5,7 +5,7 @@ Usage: check_metrics.py RUN_DIR [--expect-stable]
 
 The run must have been written with --log-every 1 so every control step is in the CSV.
 Tilt and yaw are recomputed here from the logged true quaternion (not from the CSV's own
-tilt column), with the definitions of issue #4: tilt = angle between body z and the
+tilt column), with the definitions of docs/reproduction.md: tilt = angle between body z and the
 vertical; rms over [t_af + 2 s, end]; recovery = time until the tilt stays within 2 deg.
 --expect-stable also requires: not diverged, finite metrics, estimates inside
 [0, theta_max] (the exp1 acceptance ctest).

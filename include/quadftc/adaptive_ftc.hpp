@@ -1,9 +1,9 @@
 #pragma once
 /// @file adaptive_ftc.hpp
 /// @brief Adaptive backstepping fault-tolerant controller of eqs. (28)-(34) with the signs
-/// restored in DESIGN.md §6.
+/// restored in docs/design.md §6.
 ///
-/// Conventions (DESIGN.md §2, §4, §6):
+/// Conventions (docs/design.md §2, §4, §6):
 /// - Frames, quaternion and law as in backstepping.hpp. Squared speeds Omega_bar in the unit
 ///   of rho and kappa (rpm^2 for the paper's presets).
 /// - Faults: rho_s* = (1 - theta_rho_s) rho, kappa_s* = (1 - theta_kappa_s) kappa
@@ -97,7 +97,7 @@ class AdaptiveFtc {
   /// @param options AdaptiveOptions::validate().
   /// Invalid configuration (any of these, or the law's) is refused: the estimates stay at
   /// 0 (B_hat = M, or zero for a non-finite M), compute() returns the refused output and
-  /// status() reports bad_params (docs/design.md §8).
+  /// status() reports bad_params (docs/design.md §10).
   AdaptiveFtc(const VehicleParams<Scalar>& vehicle, const BacksteppingGains<Scalar>& gains,
               const AdaptationGains<Scalar>& adaptation, const Mat4<Scalar>& mixer,
               const BacksteppingOptions<Scalar>& law_options = {},
@@ -140,7 +140,7 @@ class AdaptiveFtc {
   /// when one sits on theta_max (not on the healthy lower bound, where estimates rest in
   /// normal flight), bad_dt when dt was rejected (nothing updated).
   /// In attitude mode z1 = 0, so the thrust row does not drive theta_rho_hat.
-  /// @note Eqs. (29)-(34); DESIGN.md §6, §7.2.
+  /// @note Eqs. (29)-(34); docs/design.md §6, §7.2.
   /// @tparam AllocationT any type with `omega_sq` (Vec4) and `saturated` (bit s: rotor s),
   ///         i.e. quadftc::Allocation (allocation.hpp).
   template <typename AllocationT>
@@ -195,12 +195,12 @@ class AdaptiveFtc {
   [[nodiscard]] const Vec& theta_rho_hat() const noexcept { return theta_rho_hat_; }
   [[nodiscard]] const Vec& theta_kappa_hat() const noexcept { return theta_kappa_hat_; }
 
-  /// V of DESIGN.md §5 for a computed output (no estimation-error terms).
+  /// V of docs/design.md §5 for a computed output (no estimation-error terms).
   [[nodiscard]] Scalar lyapunov(const LawOutput<Scalar>& out) const noexcept { return law_.lyapunov(out); }
 
   /// V_a = V + sum theta_tilde^2 / (2 sigma) with the true faults supplied (analysis only);
   /// estimates with sigma = 0 do not adapt and contribute nothing.
-  /// @note Section 3 of the paper; DESIGN.md §6.
+  /// @note Section 3 of the paper; docs/design.md §6.
   [[nodiscard]] Scalar lyapunov(const LawOutput<Scalar>& out, const Vec& theta_rho, const Vec& theta_kappa) const noexcept {
     Scalar v = law_.lyapunov(out);
     for (int s = 0; s < 4; ++s) {

@@ -1,9 +1,9 @@
 #pragma once
 /// @file allocation.hpp
 /// @brief Control allocation: solve B Omega_bar = w every step, then fit the rotor limits
-/// with a stated axis priority (DESIGN.md §7.1-7.2; docs/allocation.md gives the reasons).
+/// with a stated axis priority (docs/design.md §7.1-7.2; docs/allocation.md gives the reasons).
 ///
-/// Conventions (DESIGN.md §2, §4):
+/// Conventions (docs/design.md §2, §4):
 /// - Wrench w = (U [N] along -z_B, tau_phi, tau_theta, tau_psi [N m]) in FRD.
 /// - B is the 4 x 4 effectiveness of mixer.hpp (healthy M, or B(alpha, beta) of eq. 15,
 ///   or the estimate B_hat of eq. 28); Omega_bar_s is rotor s's squared speed in the unit of
@@ -322,7 +322,7 @@ template <typename Scalar>
 /// faulted B keeps its meaning) and fit [omega_sq_min, omega_sq_max] by the configured
 /// AxisPriority. Stateless; bounded
 /// run time (fixed 4 x 4 loops); no heap.
-/// @note Eqs. (15) and (28) of the paper; DESIGN.md §7.1-7.2; docs/allocation.md.
+/// @note Eqs. (15) and (28) of the paper; docs/design.md §7.1-7.2; docs/allocation.md.
 template <typename Scalar>
 class Allocator {
  public:

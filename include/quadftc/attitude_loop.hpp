@@ -3,7 +3,7 @@
 /// @brief The 1 kHz step firmware calls: IMU sample -> Madgwick -> control law ->
 /// allocation -> adaptation -> rotor speeds, pulse widths and timer ticks.
 ///
-/// Conventions (DESIGN.md §1-2):
+/// Conventions (docs/design.md §1-2):
 /// - NED / FRD, q scalar first, body to NED. Gyro [rad/s] and accelerometer specific force
 ///   [m/s^2] in FRD (level at rest reads (0, 0, -g)); magnetometer in any consistent unit.
 /// - The law's body rate is the gyro sample itself (a bias-free gyro model; bias is the
@@ -17,7 +17,7 @@
 /// - Configuration: when any stage was built from invalid configuration (status() has
 ///   bad_params), every step commands every rotor to its minimum speed
 ///   (RotorOutput::minimum_command) and raises bad_params; nothing else runs
-///   (docs/design.md §8).
+///   (docs/design.md §10).
 /// - A gyro clipped at its range (constructor argument gyro_range_rad_s) is flagged
 ///   Status::gyro_saturated, and once the axis reads in range again the rotation the clip
 ///   hid is rebuilt from the applied torque and added to the filter's estimate

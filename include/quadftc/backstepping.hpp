@@ -1,19 +1,19 @@
 #pragma once
 /// @file backstepping.hpp
 /// @brief Nominal backstepping law of eqs. (25)-(26), split into a wrench demand and an
-/// allocation (DESIGN.md §5), and the NominalBackstepping controller built on it.
+/// allocation (docs/design.md §5), and the NominalBackstepping controller built on it.
 ///
-/// Conventions (DESIGN.md §2):
+/// Conventions (docs/design.md §2):
 /// - Inertial frame NED (z down, so p_z grows downwards), body frame FRD.
 /// - q = (r0, r), scalar first, Hamilton product, body to inertial. Eigen: r0 = w(), r = vec().
 /// - omega: body rate [rad/s] in FRD. U: total thrust [N] along -z_B. tau [N m] in FRD.
-/// - Setpoints enter through the error quaternion q_e = q_d^* (x) q (DESIGN §7.5); the
+/// - Setpoints enter through the error quaternion q_e = q_d^* (x) q (docs/design.md §7.5); the
 ///   paper's law is the case q_d = (1, 0, 0, 0). q_e obeys eq. (9) for constant q_d.
 /// - Wrench w = (U, tau_phi, tau_theta, tau_psi) = g2^-1 v with
 ///   v = -f2 + D alpha_dot + C alpha - K z, alpha = -(p_z - p_zd, r_e),
 ///   z = (v_z + d1 (p_z - p_zd), omega + diag(d2..d4) r_e),
 ///   alpha_dot = -(v_z, 1/2 (r0 I + S(r)) omega), f2 = (g, -J^-1 (omega x J omega)),
-///   g2 = diag(-R33/m, 1/J1, 1/J2, 1/J3)   (signs restored in DESIGN §5).
+///   g2 = diag(-R33/m, 1/J1, 1/J2, 1/J3)   (signs restored in docs/design.md §5).
 /// - Lyapunov function V = c1/2 (p_z - p_zd)^2 + c2 ((1 - r0)^2 + r^T r) + 1/2 z^T z, with
 ///   V_dot = -alpha^T C D alpha - z^T K z on the unsaturated, fault-free closed loop.
 
@@ -64,7 +64,7 @@ struct BacksteppingOptions {
   HemisphereSwitching switching = HemisphereSwitching::shortest;
   /// delta of the hysteresis, in (0, 1): flip h when h r0 < -delta.
   Scalar hysteresis_margin = Scalar(0.1);
-  /// Floor of R33 in U = -m v1 / R33, in (0, 1]; cos(75 deg) by default (docs/design.md §5.4).
+  /// Floor of R33 in U = -m v1 / R33, in (0, 1]; cos(75 deg) by default (docs/design.md §7.4).
   Scalar min_r33 = Scalar(0.25881904510252074);
 
   /// Enumerators in range, 0 < hysteresis_margin < 1, 0 < min_r33 <= 1.
@@ -99,7 +99,7 @@ struct BacksteppingOptions {
 /// BacksteppingGains::validate() and
 /// BacksteppingOptions::validate() clean) uses exactly the given values; one built from
 /// invalid configuration holds zeros instead, compute() returns the refused output (zero
-/// wrench, bad_params) and status() reports bad_params (docs/design.md §8). compute()
+/// wrench, bad_params) and status() reports bad_params (docs/design.md §10). compute()
 /// never returns a non-finite field.
 template <typename Scalar>
 class BacksteppingLaw {
@@ -133,7 +133,7 @@ class BacksteppingLaw {
   /// U = -m v1 / max(R33, min_r33) (tilt_limited when the floor acts) and
   /// tau = omega x J omega + J (D' alpha_dot' + c2 alpha' - K' z'), primes = attitude rows.
   /// In attitude mode p_z, v_z are ignored: z1 = 0 and U = m g / R33.
-  /// @note Eqs. (25)-(26) of the paper with the signs of DESIGN.md §5.
+  /// @note Eqs. (25)-(26) of the paper with the signs of docs/design.md §5.
   [[nodiscard]] LawOutput<Scalar> compute(const VehicleState<Scalar>& state,
                                           const Setpoint<Scalar>& setpoint) noexcept {
     if (status_ != Status::ok) return detail::refused_output<Scalar>();
@@ -183,7 +183,7 @@ class BacksteppingLaw {
   }
 
   /// V = c1/2 alpha1^2 + c2 ((1 - r0)^2 + r^T r) + 1/2 z^T z for a computed output (q_e,
-  /// alpha and z of that step), the Lyapunov function of DESIGN.md §5.
+  /// alpha and z of that step), the Lyapunov function of docs/design.md §5.
   [[nodiscard]] Scalar lyapunov(const LawOutput<Scalar>& out) const noexcept {
     const Scalar a1 = out.stabilising(0);
     const Scalar one_minus_r0 = Scalar(1) - out.error.w();

@@ -4,7 +4,7 @@
 /// Setpoint), what it returns (LawOutput), and compile-time traits that check a type
 /// models it, member by member.
 ///
-/// A Controller C over Scalar has (docs/design.md, "The Controller concept"):
+/// A Controller C over Scalar has (docs/design.md §12):
 /// - `LawOutput<Scalar> compute(const VehicleState<Scalar>&, const Setpoint<Scalar>&)`
 /// - `effectiveness() const`, convertible to `Mat4<Scalar>`: the B it allocates with
 /// - `Status adapt(const LawOutput<Scalar>&, const Allocation<Scalar>&, Scalar dt_s)`

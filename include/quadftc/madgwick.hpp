@@ -7,7 +7,7 @@
 /// (cited below as "report"; sections, since the equation numbering differs between
 /// copies of the report).
 ///
-/// Conventions (DESIGN.md §2, §8):
+/// Conventions (docs/design.md §2, §8):
 /// - q = (r0, r), scalar first, Hamilton product, rotating body (sensor) vectors into the
 ///   earth frame: v_E = R(q) v_B. q_dot = 1/2 q (x) (0, omega), omega in the body frame.
 /// - EarthFrame::ned (default): earth NED, body FRD. Level at rest the accelerometer reads
@@ -107,7 +107,7 @@ class Madgwick {
   Madgwick() noexcept : Madgwick(Params{}) {}
 
   /// Settings as given, attitude identity. Invalid settings (MadgwickParams::validate())
-  /// are refused, never replaced (docs/design.md §8): status() reports bad_params and every
+  /// are refused, never replaced (docs/design.md §10): status() reports bad_params and every
   /// update and init_from_* returns bad_params and holds the state, until set_params()
   /// installs valid settings.
   explicit Madgwick(const Params& params) noexcept
@@ -242,7 +242,7 @@ class Madgwick {
 
   // q with zero yaw whose predicted gravity direction R(q)^T e3 equals the normalised,
   // frame-signed accel d: roll phi from (d_z, d_y), pitch theta from (rho, -d_x),
-  // q = qy(theta) (x) qx(phi) (DESIGN §2, ZYX).
+  // q = qy(theta) (x) qx(phi) (docs/design.md §2, ZYX).
   bool level_from_accel(const Vec3<Scalar>& accel, Quat<Scalar>& out) const noexcept {
     const Scalar na = accel.squaredNorm();
     if (!(na >= kMinNormSq && na <= kMaxNormSq)) return false;

@@ -2,7 +2,7 @@
 /// @file mixer.hpp
 /// @brief Rotor geometry, the healthy mixer M, and the faulted effectiveness B(alpha, beta).
 ///
-/// Conventions (DESIGN.md §2 and §4):
+/// Conventions (docs/design.md §2 and §4):
 /// - Body frame FRD (x forward, y right, z down). Rotor s sits at (x_s, y_s, 0) [m].
 /// - Thrust T_s = rho * Omega_bar_s acts along -z_B, so its torque is r x F =
 ///   (-y_s T_s, x_s T_s, 0).
@@ -41,7 +41,7 @@ using RotorVector = Eigen::Matrix<Scalar, N, 1>;
 /// (rho, -rho y_s, rho x_s, sigma_s kappa).
 /// @param thrust_coeff rho, thrust per squared speed [N / speed^2]
 /// @param torque_coeff kappa, drag torque per squared speed [N m / speed^2]
-/// @note Eqs. (11) and (14) of the paper; DESIGN.md §4.
+/// @note Eqs. (11) and (14) of the paper; docs/design.md §4.
 template <typename Scalar, std::size_t N>
 [[nodiscard]] inline Effectiveness<Scalar, static_cast<int>(N)> mixer_matrix(
     const std::array<RotorPlacement<Scalar>, N>& rotors, Scalar thrust_coeff, Scalar torque_coeff) noexcept {
@@ -57,7 +57,7 @@ template <typename Scalar, std::size_t N>
   return m;
 }
 
-/// The paper's "+" frame (DESIGN.md §4): rotor 1 front (+x), 2 right (+y), 3 rear, 4 left,
+/// The paper's "+" frame (docs/design.md §4): rotor 1 front (+x), 2 right (+y), 3 rear, 4 left,
 /// each at arm_length_m from the centre; sigma = (-1, +1, -1, +1), i.e. rotors 1 and 3 spin
 /// clockwise and 2 and 4 counter-clockwise seen from above. Index s = rotor number - 1.
 template <typename Scalar>
@@ -76,7 +76,7 @@ template <typename Scalar>
 ///   index 2 = PX4 motor 3: front-left  (+x, -y), clockwise,         sigma = -1
 ///   index 3 = PX4 motor 4: rear-right  (-x, +y), clockwise,         sigma = -1
 ///
-/// (sigma from DESIGN.md §4's rule: +1 for counter-clockwise seen from above.)
+/// (sigma from docs/design.md §4's rule: +1 for counter-clockwise seen from above.)
 template <typename Scalar>
 [[nodiscard]] inline std::array<RotorPlacement<Scalar>, 4> x_frame(Scalar arm_length_m) noexcept {
   const Scalar a = arm_length_m / std::sqrt(Scalar(2));
@@ -84,7 +84,7 @@ template <typename Scalar>
 }
 
 /// The paper's healthy mixer M: "+" frame with the vehicle's arm length, rho and kappa.
-/// @note Eq. (14) of the paper; DESIGN.md §4.
+/// @note Eq. (14) of the paper; docs/design.md §4.
 template <typename Scalar>
 [[nodiscard]] inline Mat4<Scalar> plus_mixer(const VehicleParams<Scalar>& vehicle) noexcept {
   return mixer_matrix<Scalar, 4>(plus_frame<Scalar>(vehicle.arm_length_m), vehicle.thrust_coeff,

@@ -8,7 +8,7 @@
 /// All aggregates use std::array so presets can be constexpr; the control objects copy
 /// them into Eigen types once, at construction. Named values live in presets.hpp.
 ///
-/// Validation (docs/design.md, "Validation policy"): each aggregate has a constexpr
+/// Validation (docs/design.md §10): each aggregate has a constexpr
 /// `validate()` that returns the set of its fields that are wrong, as a bitmask enum
 /// (VehicleField, BacksteppingGainsField, ...; `none` when the aggregate is valid).
 /// `has(set, Field::x)` tests one field, `is_valid(set)` the whole set, and

@@ -3,7 +3,7 @@
 /// @brief PID attitude controller on the error quaternion: the baseline of the paper's
 /// Fig. 11, allocated with the healthy mixer.
 ///
-/// Conventions (DESIGN.md §2):
+/// Conventions (docs/design.md §2):
 /// - Frames and quaternion as in backstepping.hpp; q_e = q_d^* (x) q on the short
 ///   hemisphere (quadftc::error_quaternion), attitude error e = 2 r_e [rad] (the rotation
 ///   vector to first order, |e| <= 2).
@@ -35,7 +35,7 @@ namespace quadftc {
 /// BacksteppingOptions::validate(), VehicleParams::validate(), a finite
 /// mixer) it uses exactly the given values; otherwise it holds zeros, compute() returns
 /// the refused output (zero wrench, bad_params) and status() reports bad_params
-/// (docs/design.md §8). |ki_i I_i| <= integral_limit_i always.
+/// (docs/design.md §10). |ki_i I_i| <= integral_limit_i always.
 template <typename Scalar>
 class PidAttitude {
  public:

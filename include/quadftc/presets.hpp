@@ -25,7 +25,7 @@ template <typename Scalar>
   return v;
 }
 
-/// Table 2 of the paper, as published (docs/design.md §5.2-5.3: with SI units and rpm these
+/// Table 2 of the paper, as published (docs/design.md §7.2-7.3: with SI units and rpm these
 /// gains saturate the rotors almost always).
 template <typename Scalar>
 [[nodiscard]] constexpr BacksteppingGains<Scalar> paper_gains() noexcept {
@@ -37,7 +37,7 @@ template <typename Scalar>
   return g;
 }
 
-/// Table 2's adaptation gains, with Theta = [0, 0.9] (docs/design.md §5.1: the paper's
+/// Table 2's adaptation gains, with Theta = [0, 0.9] (docs/design.md §7.1: the paper's
 /// [0, 1] lets a column of B_hat vanish).
 template <typename Scalar>
 [[nodiscard]] constexpr AdaptationGains<Scalar> paper_adaptation() noexcept {

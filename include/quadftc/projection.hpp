@@ -7,7 +7,7 @@
 ///   bounds); lo <= hi is a contract (QUADFTC_ASSERT). Units are those of the estimate.
 /// - "Outward" at hi means rate > 0, at lo means rate < 0.
 ///
-/// Two forms of the same operator (eqs. (31)-(34) of the paper, DESIGN.md §6):
+/// Two forms of the same operator (eqs. (31)-(34) of the paper, docs/design.md §6):
 /// - projected_rate: the continuous operator. The rate is set to zero only in components
 ///   that sit on (or beyond) a bound while the rate points outward; it is unchanged
 ///   everywhere else. NaN/inf rates give 0 (no update).
@@ -102,7 +102,7 @@ template <typename Scalar>
 /// Sampled projection: clamp(theta + dt * rate, lo, hi). A non-finite rate or theta, or a
 /// non-finite or negative dt, gives clamp(theta, lo, hi) and flags adaptation_frozen
 /// (bad dt also flags bad_dt).
-/// @note Discrete form of eqs. (29)-(34) (DESIGN.md §6); satisfies (P2) of the file comment.
+/// @note Discrete form of eqs. (29)-(34) (docs/design.md §6); satisfies (P2) of the file comment.
 template <typename Scalar>
 [[nodiscard]] inline Scalar projected_step(Scalar theta, Scalar rate, Scalar dt, Scalar lo, Scalar hi,
                                            ProjectionReport* report = nullptr) noexcept {
@@ -143,7 +143,7 @@ template <typename Scalar, int N>
 }
 
 /// Component-wise sampled projection clamp(theta + dt * rate, lo_i, hi_i).
-/// @note Discrete form of eqs. (29)-(34) (DESIGN.md §6).
+/// @note Discrete form of eqs. (29)-(34) (docs/design.md §6).
 template <typename Scalar, int N>
 [[nodiscard]] inline Eigen::Matrix<Scalar, N, 1> projected_step(const Eigen::Matrix<Scalar, N, 1>& theta,
                                                                 const Eigen::Matrix<Scalar, N, 1>& rate, Scalar dt,

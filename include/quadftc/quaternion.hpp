@@ -2,7 +2,7 @@
 /// @file quaternion.hpp
 /// @brief Unit-quaternion attitude: S(r), R(q), kinematics, exact integration, Euler angles.
 ///
-/// Conventions (DESIGN.md §2):
+/// Conventions (docs/design.md §2):
 /// - Inertial frame NED (z down), body frame FRD (x forward, y right, z down).
 /// - q = (r0, r), scalar first, Hamilton product, rotating body vectors into the inertial
 ///   frame: v_I = R(q) v_B. In Eigen terms r0 = q.w(), r = q.vec().
@@ -165,7 +165,7 @@ template <typename Scalar>
 
 /// Error quaternion q_e = q_d^* (x) q on the short hemisphere (r0 >= 0): the attitude of
 /// the body relative to the setpoint. q_e = (1, 0, 0, 0) exactly when q = +-q_d.
-/// @note DESIGN.md §7.5; with q_d = (1, 0, 0, 0) this is the paper's q.
+/// @note docs/design.md §7.5; with q_d = (1, 0, 0, 0) this is the paper's q.
 template <typename Scalar>
 [[nodiscard]] inline Quat<Scalar> error_quaternion(const Quat<Scalar>& q_d, const Quat<Scalar>& q) noexcept {
   return positive_hemisphere<Scalar>(q_d.conjugate() * q);

@@ -17,7 +17,7 @@
 /// Bad parameters (PwmParams::validate(speed_min, speed_max): non-positive or non-finite
 /// slope or clock, non-finite offset, limits not 0 <= min < max, a negative pulse at the
 /// minimum speed, or a tick count that would not fit 32 bits) are refused, never replaced
-/// (docs/design.md §8): every parameter stays 0, so every command is speed 0, pulse 0 us,
+/// (docs/design.md §10): every parameter stays 0, so every command is speed 0, pulse 0 us,
 /// 0 ticks (no pulse: an ESC does not arm); status() and every command report
 /// Status::bad_params, and config_errors() names the fields.
 

@@ -2,7 +2,7 @@
 /// @file status.hpp
 /// @brief The one status word every quadftc step reports bad data and degraded modes with.
 ///
-/// Error tiers (docs/design.md §9): shapes and the Controller concept are checked with
+/// Error tiers (docs/design.md §11): shapes and the Controller concept are checked with
 /// static_assert, programming errors with QUADFTC_ASSERT (detail/assert.hpp), bad
 /// configuration by each parameter aggregate's validate() (which names the fields), and
 /// bad data in flight in-band: the step degrades safely, keeps a defined and finite
@@ -31,7 +31,7 @@ enum class Status : std::uint32_t {
   // Control laws (backstepping.hpp, adaptive_ftc.hpp, pid.hpp)
   bad_state = 1u << 4,     ///< non-finite or non-unit state: normalised or replaced by a safe value
   bad_setpoint = 1u << 5,  ///< non-finite or non-unit setpoint: normalised or replaced
-  tilt_limited = 1u << 6,  ///< R33 bounded away from 0 in U = m g / R33 (docs/design.md §5.4)
+  tilt_limited = 1u << 6,  ///< R33 bounded away from 0 in U = m g / R33 (docs/design.md §7.4)
   // Configuration (every stage)
   bad_params = 1u << 7,  ///< configuration rejected by validate(): the object refuses to run
   // Allocation (allocation.hpp)

@@ -1,6 +1,6 @@
 #pragma once
 /// @file detail/assert.hpp
-/// @brief Contract checks for programming errors (the middle error tier of STYLE.md).
+/// @brief Contract checks for programming errors (the middle error tier of docs/design.md §11).
 ///
 /// QUADFTC_ASSERT(cond) is active unless NDEBUG or QUADFTC_DISABLE_ASSERTS is defined
 /// (QUADFTC_ENABLE_ASSERTS forces it on). A failed check calls the handler installed with

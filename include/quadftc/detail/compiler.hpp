@@ -3,8 +3,8 @@
 /// @brief Portable spellings of compiler hints used on the hot path.
 
 /// Fully unroll the next loop of at most 4 iterations. GCC does not unroll the short
-/// triangular loops of a 4x4 elimination at -O2; on the Cortex-M7 that costs about 2.6x the
-/// instructions of the solve (docs/benchmarks.md).
+/// triangular loops of a 4x4 elimination at -O2; docs/benchmarks.md gives what that costs
+/// on the Cortex-M7.
 #if defined(__CPPCHECK__)
 #define QUADFTC_UNROLL4  // cppcheck does not parse _Pragma inside a function body
 #elif defined(__clang__)

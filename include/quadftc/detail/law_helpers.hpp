@@ -81,7 +81,7 @@ template <typename Scalar>
   return out;
 }
 
-/// R33 bounded below by min_r33 for U = m g / R33 (docs/design.md, "Tilt"); raises
+/// R33 bounded below by min_r33 for U = m g / R33 (docs/design.md §7.4); raises
 /// tilt_limited when the floor acts (also for a NaN R33).
 template <typename Scalar>
 [[nodiscard]] inline Scalar floor_r33(Scalar r33_measured, Scalar min_r33, Status& status) noexcept {

@@ -2,7 +2,7 @@
 /// @file sim/faults.hpp
 /// @brief Per-rotor actuator fault schedules alpha_s(t), beta_s(t).
 ///
-/// Conventions (DESIGN.md §4, eq. 13 of the paper): the faulted thrust coefficient of rotor
+/// Conventions (docs/design.md §4, eq. 13 of the paper): the faulted thrust coefficient of rotor
 /// s is alpha_s rho and its torque coefficient beta_s kappa; alpha = beta = 1 is healthy.
 /// Each rotor's schedule is 1 before start_s, then a linear ramp over ramp_s seconds to
 /// its final (alpha, beta) (ramp_s = 0: a step). A loss of rotor speed Omega* = k Omega

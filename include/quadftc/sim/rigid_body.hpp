@@ -2,7 +2,7 @@
 /// @file sim/rigid_body.hpp
 /// @brief 6-DoF rigid-body plant in NED with the unit quaternion, integrated by RK4.
 ///
-/// Conventions (DESIGN.md §2-3):
+/// Conventions (docs/design.md §2-3):
 /// - Inertial frame NED (z down, gravity +z), body frame FRD; position and velocity are
 ///   inertial, body_rate_rad_s is omega in FRD.
 /// - q = (r0, r), Hamilton, scalar first, body to inertial: v_I = R(q) v_B (quaternion.hpp).

@@ -1,7 +1,7 @@
 #pragma once
 /// @file sim/scenario.hpp
-/// @brief The named fault scenarios of issue #4 (the paper's Experiments 1 and 2 and the
-/// cases it lists as future work), as plain data shared by the CLI and the M7 firmware.
+/// @brief The named fault scenarios of docs/reproduction.md (the paper's Experiments 1 and 2
+/// and the cases it lists as future work), as plain data shared by the CLI and the M7 firmware.
 ///
 /// Conventions: times in seconds from the start of the run; faults as in faults.hpp
 /// (alpha_s scales rotor s's thrust coefficient, beta_s its torque coefficient); rotor
@@ -9,7 +9,7 @@
 /// Every scenario starts in hover, level unless stated, with the rotors at hover speed.
 /// The paper's experiments "reduce the rotation speed to 80 %" but set alpha = beta = 0.8
 /// (Section 6.2); exp1/exp2 follow the equations, speed-loss is the k^2 reading
-/// (DESIGN.md §4).
+/// (docs/design.md §4).
 
 #include <cstdint>
 #include <cstring>
