@@ -146,7 +146,7 @@ class BacksteppingLaw {
     const Quat<Scalar> qe = select_hemisphere(sp.attitude.conjugate() * x.attitude);
     const Scalar r0 = qe.w();
     const Vec3<Scalar> r = qe.vec();
-    const Vec3<Scalar>& omega = x.body_rate_rad_s;
+    const Vec3<Scalar>& body_rate_rad_s = x.body_rate_rad_s;  // omega
 
     // Attitude mode: sanitize_state set p_z = p_zd and v_z = 0 (Section 4).
     const Scalar e_z = x.position_z_m - sp.position_z_m;
@@ -157,21 +157,21 @@ class BacksteppingLaw {
     const Vec3<Scalar> d_att = d_.template tail<3>();
     const Vec3<Scalar> k_att = k_.template tail<3>();
     out.z(0) = v_z + d_(0) * e_z;
-    out.z.template tail<3>() = omega + d_att.cwiseProduct(r);
+    out.z.template tail<3>() = body_rate_rad_s + d_att.cwiseProduct(r);
     const Scalar alpha_dot_z = -v_z;
-    const Vec3<Scalar> alpha_dot_att = Scalar(-0.5) * (r0 * omega + r.cross(omega));
+    const Vec3<Scalar> alpha_dot_att = Scalar(-0.5) * (r0 * body_rate_rad_s + r.cross(body_rate_rad_s));
 
     // Eq. (25): v = -f2 + D alpha_dot + C alpha - K z.
     const Scalar v1 = -body_.gravity_mps2 + d_(0) * alpha_dot_z + c1_ * out.stabilising(0) - k_(0) * out.z(0);
-    const Vec3<Scalar> jw = body_.inertia_kgm2.cwiseProduct(omega);
+    const Vec3<Scalar> jw = body_.inertia_kgm2.cwiseProduct(body_rate_rad_s);
     const Vec3<Scalar> v_att_ff = d_att.cwiseProduct(alpha_dot_att) + c2_ * out.stabilising.template tail<3>() -
                                   k_att.cwiseProduct(out.z.template tail<3>());
 
     const Scalar r33_measured = quadftc::r33<Scalar>(x.attitude);
     const Scalar r33_used = detail::floor_r33(r33_measured, options_.min_r33, st);
-    // w = g2^-1 v; -f2's J^-1 (omega x J omega), scaled by J, cancels the gyroscopic term.
+    // wrench = g2^-1 v; -f2's J^-1 (omega x J omega), scaled by J, cancels the gyroscopic term.
     out.wrench(0) = -body_.mass_kg * v1 / r33_used;
-    out.wrench.template tail<3>() = omega.cross(jw) + body_.inertia_kgm2.cwiseProduct(v_att_ff);
+    out.wrench.template tail<3>() = body_rate_rad_s.cross(jw) + body_.inertia_kgm2.cwiseProduct(v_att_ff);
 
     out.g2(0) = -r33_measured / body_.mass_kg;
     out.g2.template tail<3>() = body_.inv_inertia_kgm2;

@@ -116,8 +116,9 @@ void drive(Input& in, Controller& c, const quadftc::Allocator<Scalar>& alloc, bo
       (void)c.adapt(out, a, dt);
     }
     if (adaptive) {
-      const auto& tr = c.theta_rho_hat();
-      const auto& tk = c.theta_kappa_hat();
+      const quadftc::ControllerEstimates<Scalar> e = quadftc::estimates_of<Scalar>(c);
+      const auto& tr = e.theta_rho_hat;
+      const auto& tk = e.theta_kappa_hat;
       QUADFTC_FUZZ_CHECK(quadftc::fuzz::finite(tr) && quadftc::fuzz::finite(tk));
       QUADFTC_FUZZ_CHECK((tr.array() >= Scalar(0)).all() && (tk.array() >= Scalar(0)).all());
       QUADFTC_FUZZ_CHECK((tr.array() < Scalar(1)).all() && (tk.array() < Scalar(1)).all());

@@ -70,8 +70,9 @@ void fly(Input& in, Controller& c, bool adaptive) {
       QUADFTC_FUZZ_CHECK(t >= t_lo && t <= t_hi);
     }
     if (adaptive) {
-      const auto& tr = c.theta_rho_hat();
-      const auto& tk = c.theta_kappa_hat();
+      const quadftc::ControllerEstimates<Scalar> e = quadftc::estimates_of<Scalar>(c);
+      const auto& tr = e.theta_rho_hat;
+      const auto& tk = e.theta_kappa_hat;
       QUADFTC_FUZZ_CHECK((tr.array() >= Scalar(0)).all() && (tr.array() <= Scalar(0.9)).all());
       QUADFTC_FUZZ_CHECK((tk.array() >= Scalar(0)).all() && (tk.array() <= Scalar(0.9)).all());
     }

@@ -27,7 +27,9 @@ void run(quadftc::fuzz::Input& in) {
   }
   const quadftc::RotorOutput<Scalar> out(pwm, smin, smax);
   const Scalar lo = out.speed_min(), hi = out.speed_max();
-  QUADFTC_FUZZ_CHECK(std::isfinite(lo) && std::isfinite(hi) && lo >= Scalar(0) && lo < hi);
+  // A refused configuration (docs/design.md §10) holds [0, 0]: every command is speed 0.
+  const bool refused = quadftc::has(out.status(), quadftc::Status::bad_params);
+  QUADFTC_FUZZ_CHECK(std::isfinite(lo) && std::isfinite(hi) && lo >= Scalar(0) && (refused ? hi == lo : lo < hi));
   const Scalar p_lo = out.pulse_width_us(lo), p_hi = out.pulse_width_us(hi);
   QUADFTC_FUZZ_CHECK(std::isfinite(p_lo) && std::isfinite(p_hi) && p_lo >= Scalar(0) && p_lo <= p_hi);
   const std::uint32_t t_lo = out.compare_ticks(p_lo), t_hi = out.compare_ticks(p_hi);
