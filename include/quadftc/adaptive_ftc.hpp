@@ -79,13 +79,14 @@ struct AdaptiveOptions {
   }
 }
 
-/// Adaptive fault-tolerant controller (eqs. 28-34). Models the Controller concept of
-/// AttitudeLoop: compute() is the law, effectiveness() is B_hat, adapt() the update.
+/// Adaptive fault-tolerant controller (eqs. 28-34). Models the Controller concept
+/// (controller.hpp) with estimates: compute() is the law, effectiveness() is B_hat, adapt()
+/// the update, theta_rho_hat() / theta_kappa_hat() / theta_max() the estimates.
 ///
 /// Invariants: theta_rho_hat and theta_kappa_hat lie in [theta_min, theta_max] with
-/// 0 <= theta_min <= theta_max < 1 (both 0 when the configuration was refused); effectiveness() equals faulted_effectiveness(M,
-/// 1 - theta_rho_hat, 1 - theta_kappa_hat) at all times (recomputed only when an estimate
-/// changes).
+/// 0 <= theta_min <= theta_max < 1 (both 0 when the configuration was refused);
+/// effectiveness() equals faulted_effectiveness(M, 1 - theta_rho_hat, 1 - theta_kappa_hat)
+/// at all times (recomputed only when an estimate changes).
 template <typename Scalar>
 class AdaptiveFtc {
  public:

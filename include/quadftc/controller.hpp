@@ -107,12 +107,14 @@ template <typename C, typename Scalar>
 struct has_estimates<C, Scalar,
                      std::void_t<decltype(std::declval<const C&>().theta_rho_hat()),
                                  decltype(std::declval<const C&>().theta_kappa_hat()),
-                                 decltype(std::declval<const C&>().theta_max())>>
-    : std::integral_constant<bool,
-                             std::is_convertible<decltype(std::declval<const C&>().theta_rho_hat()), Vec4<Scalar>>::value &&
-                                 std::is_convertible<decltype(std::declval<const C&>().theta_kappa_hat()),
-                                                     Vec4<Scalar>>::value &&
-                                 std::is_convertible<decltype(std::declval<const C&>().theta_max()), Scalar>::value> {};
+                                 decltype(std::declval<const C&>().theta_max())>> {
+  using rho_t = decltype(std::declval<const C&>().theta_rho_hat());
+  using kappa_t = decltype(std::declval<const C&>().theta_kappa_hat());
+  using max_t = decltype(std::declval<const C&>().theta_max());
+  static constexpr bool value = std::is_convertible<rho_t, Vec4<Scalar>>::value &&
+                                std::is_convertible<kappa_t, Vec4<Scalar>>::value &&
+                                std::is_convertible<max_t, Scalar>::value;
+};
 
 }  // namespace detail
 

@@ -133,8 +133,8 @@ struct VehicleParams {
     using detail::flag_unless;
     VehicleField e = VehicleField::none;
     e |= flag_unless(detail::in_range(mass_kg, Scalar(1e-3), Scalar(1e3)), VehicleField::mass_kg);
-    e |= flag_unless(detail::all_of(inertia_kgm2, [](Scalar j) { return detail::in_range(j, Scalar(1e-9), Scalar(100)); }),
-                     VehicleField::inertia_kgm2);
+    const auto physical_inertia = [](Scalar j) { return detail::in_range(j, Scalar(1e-9), Scalar(100)); };
+    e |= flag_unless(detail::all_of(inertia_kgm2, physical_inertia), VehicleField::inertia_kgm2);
     e |= flag_unless(detail::is_positive(arm_length_m), VehicleField::arm_length_m);
     e |= flag_unless(detail::is_positive(thrust_coeff), VehicleField::thrust_coeff);
     e |= flag_unless(detail::is_positive(torque_coeff), VehicleField::torque_coeff);
@@ -293,7 +293,8 @@ struct PwmParams {
   /// margin, below 4e9 (pulse_range; checked only when the rest is valid).
   [[nodiscard]] constexpr PwmField validate(Scalar speed_min, Scalar speed_max) const noexcept {
     PwmField e = validate();
-    const bool speeds_ok = detail::is_non_negative(speed_min) && detail::is_positive(speed_max) && speed_min < speed_max;
+    const bool speeds_ok =
+        detail::is_non_negative(speed_min) && detail::is_positive(speed_max) && speed_min < speed_max;
     e |= detail::flag_unless(speeds_ok, PwmField::speed_range);
     if (is_valid(e)) {
       const bool pulse_ok = slope_us_per_rpm * speed_min + offset_us >= Scalar(0) &&

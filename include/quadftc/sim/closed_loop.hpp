@@ -237,8 +237,12 @@ class ClosedLoop {
   /// The same metrics of the filter's estimate: what the controller regulates.
   [[nodiscard]] const MetricsAccumulator<Scalar>& estimate_metrics() const noexcept { return estimate_metrics_; }
   [[nodiscard]] Scalar time_s() const noexcept { return plant_.time_s(); }
-  [[nodiscard]] Vec4<Scalar> theta_rho_hat() const noexcept { return estimates_of<Scalar>(loop_.controller()).theta_rho_hat; }
-  [[nodiscard]] Vec4<Scalar> theta_kappa_hat() const noexcept { return estimates_of<Scalar>(loop_.controller()).theta_kappa_hat; }
+  [[nodiscard]] Vec4<Scalar> theta_rho_hat() const noexcept {
+    return estimates_of<Scalar>(loop_.controller()).theta_rho_hat;
+  }
+  [[nodiscard]] Vec4<Scalar> theta_kappa_hat() const noexcept {
+    return estimates_of<Scalar>(loop_.controller()).theta_kappa_hat;
+  }
   [[nodiscard]] Scalar theta_max() const noexcept { return controller_theta_max<Scalar>(loop_.controller()); }
   [[nodiscard]] Scalar max_rotor_rpm() const noexcept { return max_rotor_rpm_; }
   [[nodiscard]] Scalar altitude_change_m() const noexcept { return plant_.state().position_m.z(); }
