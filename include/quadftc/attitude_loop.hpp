@@ -116,7 +116,7 @@ class AttitudeLoop {
                                         Scalar position_z_m = Scalar(0), Scalar velocity_z_mps = Scalar(0),
                                         const StageHook& hook = {}) noexcept {
     const Status config = status();
-    if (config != Status::ok) return refused(filter_.attitude(), config);
+    if (has(config, Status::bad_params)) return refused(filter_.attitude(), config);
     Status filter_status = clip_.engaged(imu.gyro_rad_s) ? begin_clipped(imu.gyro_rad_s) : Status::ok;
     filter_status |= imu.has_mag ? filter_.update_marg(imu.gyro_rad_s, imu.accel_mps2, imu.mag, dt_s)
                                  : filter_.update_imu(imu.gyro_rad_s, imu.accel_mps2, dt_s);
@@ -132,7 +132,7 @@ class AttitudeLoop {
   [[nodiscard]] StepResult<Scalar> step_state(const VehicleState<Scalar>& state, const Setpoint<Scalar>& setpoint,
                                               Scalar dt_s) noexcept {
     const Status config = status();
-    if (config != Status::ok) return refused(state.attitude, config);
+    if (has(config, Status::bad_params)) return refused(state.attitude, config);
     // Report the attitude the law uses: the caller's, normalised, or q_d when unusable
     // (the law raises bad_state / bad_setpoint itself).
     Status ignored = Status::ok;
