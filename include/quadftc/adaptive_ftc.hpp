@@ -213,7 +213,8 @@ class AdaptiveFtc {
     return v;
   }
 
-  [[nodiscard]] Status status() const noexcept { return law_.status() | status_; }
+  /// bad_params when the configuration (this controller's or its law's) was refused.
+  [[nodiscard]] Status status() const noexcept { return status_; }
   [[nodiscard]] const BacksteppingLaw<Scalar>& law() const noexcept { return law_; }
   [[nodiscard]] const Mat4<Scalar>& healthy_effectiveness() const noexcept { return mixer_; }
   [[nodiscard]] Scalar theta_min() const noexcept { return theta_min_; }

@@ -117,14 +117,7 @@ class AttitudeLoop {
                                         const StageHook& hook = {}) noexcept {
     const Status config = status();
     if (has(config, Status::bad_params)) return refused(filter_.attitude(), config);
-    Status filter_status = clip_.engaged(imu.gyro_rad_s) ? begin_clipped(imu.gyro_rad_s) : Status::ok;
-    filter_status |= imu.has_mag ? filter_.update_marg(imu.gyro_rad_s, imu.accel_mps2, imu.mag, dt_s)
-                                 : filter_.update_imu(imu.gyro_rad_s, imu.accel_mps2, dt_s);
-    hook(Stage::filter);
-    const VehicleState<Scalar> state{filter_.attitude(), imu.gyro_rad_s, position_z_m, velocity_z_mps};
-    StepResult<Scalar> r = run(state, setpoint, dt_s, true, hook);
-    r.status |= filter_status;
-    return r;
+    return filter_and_run(imu, setpoint, dt_s, position_z_m, velocity_z_mps, hook);
   }
 
   /// The step without the filter, for simulations and tests that feed the state directly:
@@ -181,6 +174,21 @@ class AttitudeLoop {
     const Scalar range = clip_.range_rad_s();
     const Vec3<Scalar> rate = gyro.cwiseMax(-range).cwiseMin(range);
     clip_.accumulate(gyro, angular_acceleration<Scalar>(law.g2.template tail<3>(), torque, rate), dt_s);
+  }
+
+  // The full step with a valid configuration: filter, then run().
+  template <class StageHook>
+  [[nodiscard]] StepResult<Scalar> filter_and_run(const ImuSample<Scalar>& imu, const Setpoint<Scalar>& setpoint,
+                                                  Scalar dt_s, Scalar position_z_m, Scalar velocity_z_mps,
+                                                  const StageHook& hook) noexcept {
+    Status filter_status = clip_.engaged(imu.gyro_rad_s) ? begin_clipped(imu.gyro_rad_s) : Status::ok;
+    filter_status |= imu.has_mag ? filter_.update_marg(imu.gyro_rad_s, imu.accel_mps2, imu.mag, dt_s)
+                                 : filter_.update_imu(imu.gyro_rad_s, imu.accel_mps2, dt_s);
+    hook(Stage::filter);
+    const VehicleState<Scalar> state{filter_.attitude(), imu.gyro_rad_s, position_z_m, velocity_z_mps};
+    StepResult<Scalar> r = run(state, setpoint, dt_s, true, hook);
+    r.status |= filter_status;
+    return r;
   }
 
   // Invalid configuration: every rotor at its minimum, nothing else computed.

@@ -136,8 +136,11 @@ class BacksteppingLaw {
   /// @note Eqs. (25)-(26) of the paper with the signs of docs/design.md §5.
   [[nodiscard]] LawOutput<Scalar> compute(const VehicleState<Scalar>& state,
                                           const Setpoint<Scalar>& setpoint) noexcept {
-    if (status_ != Status::ok) return detail::refused_output<Scalar>();
-    LawOutput<Scalar> out;
+    LawOutput<Scalar> out;  // the one return object of every path
+    if (status_ != Status::ok) {
+      detail::set_refused(out);
+      return out;
+    }
     Status st = Status::ok;
     const bool use_altitude = options_.mode == ControlMode::altitude_attitude;
     const Setpoint<Scalar> sp = detail::sanitize_setpoint<Scalar>(setpoint, state.position_z_m, use_altitude, st);
@@ -208,6 +211,7 @@ class BacksteppingLaw {
   [[nodiscard]] const Vec4<Scalar>& k() const noexcept { return k_; }
 
  private:
+
   [[nodiscard]] Quat<Scalar> select_hemisphere(const Quat<Scalar>& raw) noexcept {
     switch (options_.switching) {
       case HemisphereSwitching::none:
@@ -246,10 +250,8 @@ class NominalBackstepping {
   NominalBackstepping(const VehicleParams<Scalar>& vehicle, const BacksteppingGains<Scalar>& gains,
                       const Mat4<Scalar>& mixer, const BacksteppingOptions<Scalar>& options = {}) noexcept
       : law_(vehicle, gains, options), mixer_(mixer) {
-    if (!detail::mixer_valid(mixer_)) {
-      mixer_.setZero();
-      status_ = Status::bad_params;
-    }
+    if (!detail::mixer_valid(mixer_)) mixer_.setZero();
+    if (!detail::mixer_valid(mixer) || law_.status() != Status::ok) status_ = Status::bad_params;
   }
 
   /// @note Eqs. (25)-(26); see BacksteppingLaw::compute. The refused output (zero wrench,
@@ -269,7 +271,8 @@ class NominalBackstepping {
   }
   void reset() noexcept { law_.reset(); }
   [[nodiscard]] Scalar lyapunov(const LawOutput<Scalar>& out) const noexcept { return law_.lyapunov(out); }
-  [[nodiscard]] Status status() const noexcept { return law_.status() | status_; }
+  /// bad_params when the configuration (the mixer or the law's) was refused.
+  [[nodiscard]] Status status() const noexcept { return status_; }
   [[nodiscard]] const BacksteppingLaw<Scalar>& law() const noexcept { return law_; }
 
  private:

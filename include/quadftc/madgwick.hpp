@@ -107,11 +107,12 @@ class Madgwick {
   Madgwick() noexcept : Madgwick(Params{}) {}
 
   /// Settings as given, attitude identity. Invalid settings (MadgwickParams::validate())
-  /// are refused, never replaced (docs/design.md §10): status() reports bad_params and every
-  /// update and init_from_* returns bad_params and holds the state, until set_params()
-  /// installs valid settings.
+  /// are refused, never replaced (docs/design.md §10): the filter holds zeros instead
+  /// (beta 0, max_dt_s 0), status() reports bad_params and every update and init_from_*
+  /// returns bad_params and holds the state, until set_params() installs valid settings.
   explicit Madgwick(const Params& params) noexcept
-      : params_(params), status_(params_valid(params) ? Status::ok : Status::bad_params) {
+      : params_(params_valid(params) ? params : refused_params()),
+        status_(params_valid(params) ? Status::ok : Status::bad_params) {
     set_frame_sign();
   }
 
@@ -216,6 +217,14 @@ class Madgwick {
   // Mag rejected when its earth-frame horizontal part is below 1e-3 of the field.
   static constexpr Scalar kMinHorizontalSq = Scalar(1e-6);
 
+  // What a filter built from invalid settings holds: nothing integrates with these.
+  static constexpr Params refused_params() noexcept {
+    Params p{};
+    p.beta = Scalar(0);
+    p.max_dt_s = Scalar(0);
+    return p;
+  }
+
   void set_frame_sign() noexcept { gravity_sign_ = params_.frame == EarthFrame::ned ? Scalar(-1) : Scalar(1); }
 
   // (cos(a/2), sin(a/2)) up to a common sign, from (cos a, sin a) scaled by any rho > 0,
@@ -264,8 +273,8 @@ class Madgwick {
   // cppcheck-suppress unusedPrivateFunction ; called by update_imu and update_marg (template)
   Status update(const Vec3<Scalar>& gyro, const Vec3<Scalar>& accel, const Vec3<Scalar>& mag,
                 Scalar dt) noexcept {
-    if (status_ != Status::ok) return status_;                                 // invalid settings: held
-    if (!(dt > Scalar(0) && dt <= params_.max_dt_s)) return Status::bad_dt;  // NaN fails too
+    // NaN fails too; refused settings hold max_dt_s = 0, so they always take this exit.
+    if (!(dt > Scalar(0) && dt <= params_.max_dt_s)) return status_ != Status::ok ? status_ : Status::bad_dt;
     Status status = Status::ok;
     const Scalar w = q_.w(), x = q_.x(), y = q_.y(), z = q_.z();
 

@@ -70,8 +70,11 @@ class PidAttitude {
   /// stabilising holds -(p_z - p_zd, r_e), so logs line up with the backstepping laws.
   [[nodiscard]] LawOutput<Scalar> compute(const VehicleState<Scalar>& state,
                                           const Setpoint<Scalar>& setpoint) noexcept {
-    if (status_ != Status::ok) return detail::refused_output<Scalar>();
-    LawOutput<Scalar> out;
+    LawOutput<Scalar> out;  // the one return object of every path
+    if (status_ != Status::ok) {
+      detail::set_refused(out);
+      return out;
+    }
     Status st = Status::ok;
     const bool use_altitude = options_.mode == ControlMode::altitude_attitude;
     const Setpoint<Scalar> sp = detail::sanitize_setpoint<Scalar>(setpoint, state.position_z_m, use_altitude, st);
@@ -130,6 +133,7 @@ class PidAttitude {
   [[nodiscard]] Status status() const noexcept { return status_; }
 
  private:
+
 
   detail::RigidBodyModel<Scalar> body_{};
   Vec3<Scalar> kp_ = Vec3<Scalar>::Zero();

@@ -8,6 +8,7 @@
 #include <cstddef>
 
 #include "quadftc/controller.hpp"
+#include "quadftc/detail/compiler.hpp"
 #include "quadftc/params.hpp"
 #include "quadftc/quaternion.hpp"
 #include "quadftc/status.hpp"
@@ -92,10 +93,12 @@ template <typename Scalar>
 
 /// Replaces a non-finite wrench or error by hover thrust m g and zero torque, with zero
 /// errors, and raises bad_state. Only reachable with finite but absurd states (|omega| near
-/// the scalar's range).
+/// the scalar's range). Checks wrench and z: every law's stabilising function is a part of
+/// its z (alpha = -(e_z, r_e), z = (.. d1 e_z, .. d r_e) or (e_z, 2 r_e)), so it is finite
+/// when z is.
 template <typename Scalar>
 inline void hover_if_non_finite(LawOutput<Scalar>& out, Scalar mass_kg, Scalar gravity_mps2, Status& status) noexcept {
-  if (all_finite(out.wrench) && all_finite(out.z) && all_finite(out.stabilising)) return;
+  if (all_finite(out.wrench) && all_finite(out.z)) return;
   status |= Status::bad_state;
   out.wrench << mass_kg * gravity_mps2, Scalar(0), Scalar(0), Scalar(0);
   out.z.setZero();
@@ -105,15 +108,21 @@ inline void hover_if_non_finite(LawOutput<Scalar>& out, Scalar mass_kg, Scalar g
 /// The output of a law built from invalid configuration: zero wrench (no thrust, no
 /// torque: allocated, every rotor at its minimum), zero errors and g2 (nothing to adapt
 /// on), identity error quaternion, bad_params.
+/// Out of line: a law calls it on its own output object, so the valid path keeps one named
+/// return value (no copy of the output).
 template <typename Scalar>
-[[nodiscard]] inline LawOutput<Scalar> refused_output() noexcept {
-  LawOutput<Scalar> out;
+QUADFTC_COLD void set_refused(LawOutput<Scalar>& out) noexcept {
   out.wrench.setZero();
   out.z.setZero();
   out.g2.setZero();
   out.stabilising.setZero();
   out.error = Quat<Scalar>::Identity();
   out.status = Status::bad_params;
+}
+template <typename Scalar>
+[[nodiscard]] inline LawOutput<Scalar> refused_output() noexcept {
+  LawOutput<Scalar> out;
+  set_refused(out);
   return out;
 }
 
