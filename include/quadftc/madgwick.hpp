@@ -7,7 +7,7 @@
 /// (cited below as "report"; sections, since the equation numbering differs between
 /// copies of the report).
 ///
-/// Conventions (DESIGN.md §2, §8):
+/// Conventions (docs/design.md §2, §8):
 /// - q = (r0, r), scalar first, Hamilton product, rotating body (sensor) vectors into the
 ///   earth frame: v_E = R(q) v_B. q_dot = 1/2 q (x) (0, omega), omega in the body frame.
 /// - EarthFrame::ned (default): earth NED, body FRD. Level at rest the accelerometer reads
@@ -26,7 +26,7 @@
 #include <cstdint>
 #include <limits>
 
-#include "quadftc/detail/assert.hpp"
+#include "quadftc/params.hpp"
 #include "quadftc/quaternion.hpp"
 #include "quadftc/status.hpp"
 #include "quadftc/types.hpp"
@@ -39,6 +39,22 @@ enum class EarthFrame : std::uint8_t {
   z_up,  ///< the report's z-up frame; gravity reference (0, 0, +1)
 };
 
+/// Fields of MadgwickParams, for MadgwickParams::validate().
+enum class MadgwickField : std::uint8_t { none = 0, beta = 1u << 0, frame = 1u << 1, max_dt_s = 1u << 2 };
+namespace detail {
+template <>
+struct is_field_set<MadgwickField> : std::true_type {};
+}  // namespace detail
+
+[[nodiscard]] constexpr const char* field_name(MadgwickField set) noexcept {
+  switch (detail::lowest_field(set)) {
+    case MadgwickField::beta: return "beta";
+    case MadgwickField::frame: return "frame";
+    case MadgwickField::max_dt_s: return "max_dt_s";
+    default: return "none";
+  }
+}
+
 /// Filter settings (plain aggregate).
 template <typename Scalar>
 struct MadgwickParams {
@@ -50,6 +66,15 @@ struct MadgwickParams {
   /// Longest accepted step [s]; a longer (or non-positive, non-finite) dt is rejected
   /// with Status::bad_dt, because the first-order integration is only good for short steps.
   Scalar max_dt_s = Scalar(0.1);
+
+  /// beta finite and >= 0, frame one of the enumerators, max_dt_s finite and > 0.
+  [[nodiscard]] constexpr MadgwickField validate() const noexcept {
+    MadgwickField e = MadgwickField::none;
+    e |= detail::flag_unless(detail::is_non_negative(beta), MadgwickField::beta);
+    e |= detail::flag_unless(frame == EarthFrame::ned || frame == EarthFrame::z_up, MadgwickField::frame);
+    e |= detail::flag_unless(detail::is_positive(max_dt_s), MadgwickField::max_dt_s);
+    return e;
+  }
 };
 
 /// beta = sqrt(3/4) * gyro_error: the report's gain choice (section "Filter gains"), from
@@ -59,11 +84,10 @@ template <typename Scalar>
   return static_cast<Scalar>(0.86602540378443864676L) * gyro_error_rad_s;  // sqrt(3) / 2
 }
 
-/// True when beta is finite and >= 0 and max_dt_s is finite and > 0.
+/// True when MadgwickParams::validate() finds no bad field.
 template <typename Scalar>
-[[nodiscard]] inline bool params_valid(const MadgwickParams<Scalar>& p) noexcept {
-  return std::isfinite(p.beta) && p.beta >= Scalar(0) && std::isfinite(p.max_dt_s) && p.max_dt_s > Scalar(0) &&
-         (p.frame == EarthFrame::ned || p.frame == EarthFrame::z_up);
+[[nodiscard]] constexpr bool params_valid(const MadgwickParams<Scalar>& p) noexcept {
+  return is_valid(p.validate());
 }
 
 /// Madgwick attitude filter. Fixed-size state (one quaternion and the settings), no heap.
@@ -82,10 +106,13 @@ class Madgwick {
   /// Default settings, attitude identity.
   Madgwick() noexcept : Madgwick(Params{}) {}
 
-  /// Settings as given; invalid settings (see params_valid) trip QUADFTC_ASSERT and,
-  /// with asserts compiled out, are replaced by the defaults. Attitude identity.
-  explicit Madgwick(const Params& params) noexcept : params_(params_valid(params) ? params : Params{}) {
-    QUADFTC_ASSERT(params_valid(params));
+  /// Settings as given, attitude identity. Invalid settings (MadgwickParams::validate())
+  /// are refused, never replaced (docs/design.md §10): the filter holds zeros instead
+  /// (beta 0, max_dt_s 0), status() reports bad_params and every update and init_from_*
+  /// returns bad_params and holds the state, until set_params() installs valid settings.
+  explicit Madgwick(const Params& params) noexcept
+      : params_(params_valid(params) ? params : refused_params()),
+        status_(params_valid(params) ? Status::ok : Status::bad_params) {
     set_frame_sign();
   }
 
@@ -93,9 +120,14 @@ class Madgwick {
   [[nodiscard]] Status set_params(const Params& params) noexcept {
     if (!params_valid(params)) return Status::bad_params;
     params_ = params;
+    status_ = Status::ok;
     set_frame_sign();
     return Status::ok;
   }
+
+  /// bad_params while the settings in place are invalid (the filter holds its state), ok
+  /// otherwise.
+  [[nodiscard]] Status status() const noexcept { return status_; }
   [[nodiscard]] const Params& params() const noexcept { return params_; }
 
   /// Current attitude estimate (body to earth), unit, finite.
@@ -147,6 +179,7 @@ class Madgwick {
   /// Level the filter from one accelerometer sample at rest: roll and pitch from the
   /// sample, yaw (ZYX) zero. A bad sample leaves the state unchanged (accel_rejected).
   [[nodiscard]] Status init_from_accel(const Vec3<Scalar>& accel) noexcept {
+    if (status_ != Status::ok) return status_;
     Quat<Scalar> level;
     if (!level_from_accel(accel, level)) return Status::accel_rejected;
     q_ = level;
@@ -157,6 +190,7 @@ class Madgwick {
   /// horizontal magnetic north (yaw = magnetic heading in NED). A bad mag levels only,
   /// with yaw zero (mag_rejected); a bad accel leaves the state unchanged (accel_rejected).
   [[nodiscard]] Status init_from_accel_mag(const Vec3<Scalar>& accel, const Vec3<Scalar>& mag) noexcept {
+    if (status_ != Status::ok) return status_;
     Quat<Scalar> level;
     if (!level_from_accel(accel, level)) return Status::accel_rejected;
     q_ = level;
@@ -182,6 +216,14 @@ class Madgwick {
   static constexpr Scalar kMaxNormSq = std::numeric_limits<Scalar>::max();
   // Mag rejected when its earth-frame horizontal part is below 1e-3 of the field.
   static constexpr Scalar kMinHorizontalSq = Scalar(1e-6);
+
+  // What a filter built from invalid settings holds: nothing integrates with these.
+  static constexpr Params refused_params() noexcept {
+    Params p{};
+    p.beta = Scalar(0);
+    p.max_dt_s = Scalar(0);
+    return p;
+  }
 
   void set_frame_sign() noexcept { gravity_sign_ = params_.frame == EarthFrame::ned ? Scalar(-1) : Scalar(1); }
 
@@ -209,7 +251,7 @@ class Madgwick {
 
   // q with zero yaw whose predicted gravity direction R(q)^T e3 equals the normalised,
   // frame-signed accel d: roll phi from (d_z, d_y), pitch theta from (rho, -d_x),
-  // q = qy(theta) (x) qx(phi) (DESIGN §2, ZYX).
+  // q = qy(theta) (x) qx(phi) (docs/design.md §2, ZYX).
   bool level_from_accel(const Vec3<Scalar>& accel, Quat<Scalar>& out) const noexcept {
     const Scalar na = accel.squaredNorm();
     if (!(na >= kMinNormSq && na <= kMaxNormSq)) return false;
@@ -231,7 +273,8 @@ class Madgwick {
   // cppcheck-suppress unusedPrivateFunction ; called by update_imu and update_marg (template)
   Status update(const Vec3<Scalar>& gyro, const Vec3<Scalar>& accel, const Vec3<Scalar>& mag,
                 Scalar dt) noexcept {
-    if (!(dt > Scalar(0) && dt <= params_.max_dt_s)) return Status::bad_dt;  // NaN fails too
+    // NaN fails too; refused settings hold max_dt_s = 0, so they always take this exit.
+    if (!(dt > Scalar(0) && dt <= params_.max_dt_s)) return status_ != Status::ok ? status_ : Status::bad_dt;
     Status status = Status::ok;
     const Scalar w = q_.w(), x = q_.x(), y = q_.y(), z = q_.z();
 
@@ -335,6 +378,7 @@ class Madgwick {
   }
 
   Params params_;
+  Status status_ = Status::ok;
   Scalar gravity_sign_ = Scalar(-1);
   Quat<Scalar> q_ = Quat<Scalar>::Identity();
 };
