@@ -1,5 +1,6 @@
 // Tests of sim/faults.hpp: the schedules alpha_s(t), beta_s(t) against their definitions
-// (step at t_af, linear ramp, speed loss k -> k^2, complete loss).
+// (step at t_af, linear ramp, speed loss k -> k^2, complete loss, intermittent on/off,
+// piecewise-linear knots), with the expected values worked out by hand in the comments.
 
 #include "quadftc/sim/faults.hpp"
 
@@ -41,6 +42,61 @@ TYPED_TEST(SimFaultsTest, StepRampSpeedLossAndCompleteLoss) {
   const FaultSchedule<S, 4> none{};
   EXPECT_FALSE(std::isfinite(none.first_fault_time()));
   EXPECT_EQ(none.alpha(S(1e6)), (quadftc::RotorVector<S, 4>::Ones()));
+}
+
+TYPED_TEST(SimFaultsTest, RampValueAtGivenTimes) {
+  using S = TypeParam;
+  // Ramp from t = 2 s over 4 s to alpha = 0.6, beta = 0.8: alpha(t) = 1 - 0.4 (t - 2) / 4.
+  const auto f = quadftc::sim::ramp_fault<S>(S(2), S(4), S(0.6), S(0.8));
+  EXPECT_EQ(f.alpha_at(S(1.999)), S(1));
+  EXPECT_NEAR(f.alpha_at(S(3)), S(0.9), per_type<S>(1e-6, 1e-14));   // 1 - 0.4 / 4
+  EXPECT_NEAR(f.beta_at(S(3)), S(0.95), per_type<S>(1e-6, 1e-14));   // 1 - 0.2 / 4
+  EXPECT_NEAR(f.alpha_at(S(5)), S(0.7), per_type<S>(1e-6, 1e-14));   // 1 - 0.4 x 3 / 4
+  EXPECT_NEAR(f.alpha_at(S(6)), S(0.6), per_type<S>(1e-6, 1e-14));
+  EXPECT_NEAR(f.alpha_at(S(60)), S(0.6), per_type<S>(1e-6, 1e-14));
+}
+
+TYPED_TEST(SimFaultsTest, IntermittentSwitchesOnAndOff) {
+  using S = TypeParam;
+  // From t = 1 s: faulted for 0.5 s, healthy for 0.75 s, period 1.25 s.
+  const auto f = quadftc::sim::intermittent_fault<S>(S(1), S(0.5), S(0.75), S(0.7), S(0.9));
+  EXPECT_EQ(f.alpha_at(S(0.99)), S(1));
+  EXPECT_EQ(f.alpha_at(S(1.0)), S(0.7));
+  EXPECT_EQ(f.beta_at(S(1.2)), S(0.9));
+  EXPECT_EQ(f.alpha_at(S(1.6)), S(1));    // healthy part of period 0
+  EXPECT_EQ(f.alpha_at(S(2.2)), S(1));
+  EXPECT_EQ(f.alpha_at(S(2.3)), S(0.7));  // period 1 starts at 2.25 s
+  EXPECT_EQ(f.alpha_at(S(2.7)), S(0.7));
+  EXPECT_EQ(f.alpha_at(S(2.8)), S(1));
+  EXPECT_EQ(f.alpha_at(S(1.0) + S(10) * S(1.25) + S(0.25)), S(0.7));  // period 10, faulted part
+  // A schedule with one: onset is its start.
+  FaultSchedule<S, 4> sched;
+  sched.rotor[2] = f;
+  EXPECT_EQ(sched.first_fault_time(), S(1));
+}
+
+TYPED_TEST(SimFaultsTest, PiecewiseLinearInterpolatesBetweenKnots) {
+  using S = TypeParam;
+  using K = quadftc::sim::FaultKnot<S>;
+  // Healthy until 1 s, down to (0.8, 0.9) at 2 s, held to 3 s, step to (0.5, 0.5) at 3 s,
+  // back up to healthy at 5 s.
+  const K knots[] = {K{S(1), S(1), S(1)},   K{S(2), S(0.8), S(0.9)}, K{S(3), S(0.8), S(0.9)},
+                     K{S(3), S(0.5), S(0.5)}, K{S(5), S(1), S(1)}};
+  const auto f = quadftc::sim::piecewise_fault<S>(knots, 5);
+  EXPECT_EQ(f.start_s, S(1));
+  EXPECT_EQ(f.alpha_at(S(0.5)), S(1));
+  EXPECT_NEAR(f.alpha_at(S(1.5)), S(0.9), per_type<S>(1e-6, 1e-14));   // halfway 1 -> 0.8
+  EXPECT_NEAR(f.beta_at(S(1.5)), S(0.95), per_type<S>(1e-6, 1e-14));   // halfway 1 -> 0.9
+  EXPECT_NEAR(f.alpha_at(S(2.5)), S(0.8), per_type<S>(1e-6, 1e-14));
+  EXPECT_NEAR(f.alpha_at(S(2.999)), S(0.8), per_type<S>(1e-6, 1e-14));
+  EXPECT_NEAR(f.alpha_at(S(3)), S(0.5), per_type<S>(1e-6, 1e-14));     // the step
+  EXPECT_NEAR(f.alpha_at(S(4.5)), S(0.875), per_type<S>(1e-6, 1e-14)); // 0.5 + 0.75 x 0.5
+  EXPECT_EQ(f.alpha_at(S(9)), S(1));
+  // More knots than the capacity: only the first kMaxFaultKnots are kept.
+  K many[quadftc::sim::kMaxFaultKnots + 3];
+  for (int i = 0; i < quadftc::sim::kMaxFaultKnots + 3; ++i) many[i] = K{S(i), S(0.5), S(0.5)};
+  EXPECT_EQ(quadftc::sim::piecewise_fault<S>(many, quadftc::sim::kMaxFaultKnots + 3).knot_count,
+            quadftc::sim::kMaxFaultKnots);
 }
 
 }  // namespace

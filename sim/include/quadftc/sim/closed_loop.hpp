@@ -10,7 +10,11 @@
 /// one accelerometer/magnetometer sample taken at rest in the initial attitude (the
 /// vehicle is held there before release), not from the true quaternion. The same block
 /// of at-rest samples calibrates the gyro: its mean is subtracted from every later sample.
-/// The metrics use the true attitude (metrics.hpp).
+/// The metrics use the true attitude (metrics.hpp); with a setpoint schedule they use the
+/// true attitude error q_d^* (x) q, so the tilt is the angle between the body z axis and the
+/// desired one. The plant may differ from the controller's model (mismatch.hpp); the
+/// controller, the allocator and the filter keep SimConfig::vehicle, ::mixer and ::imu's
+/// nominal noise.
 ///
 /// For fault injection (the reliability tests and campaigns) step() takes two hooks: one may
 /// change the IMU sample before the loop sees it (dropouts, residual bias), one the squared
@@ -31,6 +35,7 @@
 #include "quadftc/sim/controllers.hpp"
 #include "quadftc/sim/imu.hpp"
 #include "quadftc/sim/metrics.hpp"
+#include "quadftc/sim/mismatch.hpp"
 #include "quadftc/sim/plant.hpp"
 #include "quadftc/sim/scenario.hpp"
 #include "quadftc/status.hpp"
@@ -41,19 +46,21 @@ namespace quadftc::sim {
 /// Everything one run needs besides the controller.
 template <typename Scalar>
 struct SimConfig {
-  Scenario<Scalar> scenario;
-  VehicleParams<Scalar> vehicle;
-  Mat4<Scalar> mixer;               ///< healthy M of the plant (and of the controllers)
-  ImuParams<Scalar> imu;
-  MadgwickParams<Scalar> filter;
-  AxisPriority priority;
-  std::uint64_t seed;
-  Scalar control_dt_s;              ///< 1 ms: the paper's control period
-  int substeps;                     ///< plant RK4 steps per control period
-  bool use_mag;                     ///< 9-axis (true) or 6-axis filter
-  bool altitude_loop;               ///< close the altitude loop (ControlMode::altitude_attitude)
-  Scalar drag_per_s;                ///< horizontal linear drag of the plant [1/s] (rigid_body.hpp)
-  int alignment_samples;            ///< IMU samples averaged at rest to initialise the filter
+  Scenario<Scalar> scenario{};
+  VehicleParams<Scalar> vehicle{};  ///< the controller's model of the vehicle (the plant: with mismatch)
+  Mat4<Scalar> mixer = Mat4<Scalar>::Zero();  ///< healthy M of the model (the plant's: with the CG offset)
+  ImuParams<Scalar> imu{};
+  MadgwickParams<Scalar> filter{};
+  AxisPriority priority = AxisPriority::roll_pitch_thrust_yaw;
+  std::uint64_t seed = 1u;
+  Scalar control_dt_s = Scalar(1e-3);  ///< 1 ms: the paper's control period
+  int substeps = 4;                    ///< plant RK4 steps per control period
+  bool use_mag = true;                 ///< 9-axis (true) or 6-axis filter
+  bool altitude_loop = false;          ///< close the altitude loop (ControlMode::altitude_attitude)
+  Scalar drag_per_s = Scalar(0.3);     ///< horizontal linear drag of the plant [1/s] (rigid_body.hpp)
+  int alignment_samples = 500;         ///< IMU samples averaged at rest to initialise the filter
+  ModelMismatch<Scalar> mismatch{};    ///< how the plant differs from the model (default: not at all)
+  MetricsParams<Scalar> metrics{};     ///< thresholds and windows of the metrics
 };
 
 /// The paper's testbed ("+" frame, Table 1), MPU-9250 IMU, 1 kHz, 4 RK4 substeps.
@@ -67,14 +74,31 @@ struct SimConfig {
 /// (0.5 s) averaged at rest to initialise the filter.
 template <typename Scalar>
 [[nodiscard]] inline SimConfig<Scalar> default_config(const Scenario<Scalar>& scenario, std::uint64_t seed) noexcept {
-  const VehicleParams<Scalar> v = presets::paper_testbed<Scalar>();
-  const ImuParams<Scalar> imu = mpu9250_imu<Scalar>();
-  const Scalar control_dt_s = Scalar(1e-3);
-  MadgwickParams<Scalar> filter{};
-  filter.beta = beta_from_gyro_error(imu.gyro_noise_density / std::sqrt(control_dt_s));
-  return SimConfig<Scalar>{scenario,  v,          plus_mixer<Scalar>(v), imu,
-                           filter,    AxisPriority::roll_pitch_thrust_yaw, seed, control_dt_s,
-                           4,         true,       false, Scalar(0.3), 500};
+  SimConfig<Scalar> c{};
+  c.scenario = scenario;
+  c.vehicle = presets::paper_testbed<Scalar>();
+  c.mixer = plus_mixer<Scalar>(c.vehicle);
+  c.imu = mpu9250_imu<Scalar>();
+  c.seed = seed;
+  c.control_dt_s = Scalar(1e-3);
+  c.filter.beta = beta_from_gyro_error(c.imu.gyro_noise_density / std::sqrt(c.control_dt_s));
+  c.priority = AxisPriority::roll_pitch_thrust_yaw;
+  c.substeps = 4;
+  c.use_mag = true;
+  c.altitude_loop = false;
+  c.drag_per_s = Scalar(0.3);
+  c.alignment_samples = 500;
+  return c;
+}
+
+/// The plant of a configuration: the model's vehicle and mixer with the mismatch applied.
+template <typename Scalar>
+[[nodiscard]] inline PlantParams<Scalar, 4> sim_plant_params(const SimConfig<Scalar>& c) noexcept {
+  PlantParams<Scalar, 4> p = plant_params<Scalar>(plant_vehicle<Scalar>(c.vehicle, c.mismatch),
+                                                  cg_offset_mixer<Scalar>(c.mixer, c.mismatch.cg_offset_m), c.substeps,
+                                                  c.drag_per_s);
+  p.motors = plant_motors<Scalar>(p.motors, c.mismatch);
+  return p;
 }
 
 /// What one control step did (what the CLI logs).
@@ -114,14 +138,14 @@ class ClosedLoop {
  public:
   ClosedLoop(const SimConfig<Scalar>& config, const Controller& controller) noexcept
       : config_(config),
-        plant_(plant_params<Scalar>(config.vehicle, config.mixer, config.substeps, config.drag_per_s),
-               config.scenario.faults),
-        imu_(config.imu, config.seed),
+        plant_(sim_plant_params<Scalar>(config), config.scenario.faults),
+        imu_(scaled_imu_noise<Scalar>(config.imu, config.mismatch.imu_noise_scale), config.seed),
         loop_(controller, allocator_params<Scalar>(config.vehicle, config.priority),
               RotorOutput<Scalar>(presets::paper_pwm<Scalar>(), config.vehicle), config.filter,
               config.imu.gyro_range_rad_s),
-        metrics_(config.scenario.fault_time_s),
-        estimate_metrics_(config.scenario.fault_time_s) {
+        metrics_(config.scenario.fault_time_s, config.metrics),
+        estimate_metrics_(config.scenario.fault_time_s, config.metrics),
+        altitude_loss_(config.scenario.fault_time_s) {
     RigidBodyState<Scalar> x0;
     x0.attitude = from_euler_zyx<Scalar>(config.scenario.initial_roll_rad, config.scenario.initial_pitch_rad,
                                          config.scenario.initial_yaw_rad);
@@ -170,6 +194,7 @@ class ClosedLoop {
     ImuMeasurement<Scalar> m = imu_.sample(x.attitude, x.body_rate_rad_s, plant_.specific_force_body(), dt);
     imu_hook(m, t);
     const ImuSample<Scalar> sample{m.gyro_rad_s - gyro_offset_, m.accel_mps2, m.mag_ut, config_.use_mag};
+    if (!config_.scenario.setpoint.empty()) setpoint_ = config_.scenario.setpoint.at(t);
     // Altitude mode is fed the true p_z, v_z: the library has no altitude estimator.
     const StepResult<Scalar> out = loop_.step(sample, setpoint_, dt, x.position_m.z(), x.velocity_mps.z());
     Vec4<Scalar> applied = out.omega_sq;
@@ -204,8 +229,15 @@ class ClosedLoop {
                                                    (out.omega_sq.array() <= limits.omega_sq_max).all());
     status_ |= status;
     if (all_finite(y.attitude)) last_tilt_deg_ = tilt_angle<Scalar>(y.attitude) * Constants<Scalar>::rad_to_deg();
-    metrics_.add(r.t_s, y.attitude, out.saturated != 0u, finite);
-    estimate_metrics_.add(r.t_s, r.attitude_estimate, out.saturated != 0u, true);
+    if (config_.scenario.setpoint.empty()) {
+      metrics_.add(r.t_s, y.attitude, out.saturated != 0u, finite);
+      estimate_metrics_.add(r.t_s, r.attitude_estimate, out.saturated != 0u, true);
+    } else {
+      const Quat<Scalar> q_d_conj = setpoint_.attitude.conjugate();
+      metrics_.add(r.t_s, q_d_conj * y.attitude, out.saturated != 0u, finite);
+      estimate_metrics_.add(r.t_s, q_d_conj * r.attitude_estimate, out.saturated != 0u, true);
+    }
+    altitude_loss_.add(r.t_s, y.position_m.z());
     for (int s = 0; s < 4; ++s) max_rotor_rpm_ = r.rotor_rpm(s) > max_rotor_rpm_ ? r.rotor_rpm(s) : max_rotor_rpm_;
     return r;
   }
@@ -242,6 +274,10 @@ class ClosedLoop {
   [[nodiscard]] Scalar theta_max() const noexcept { return controller_theta_max(loop_.controller()); }
   [[nodiscard]] Scalar max_rotor_rpm() const noexcept { return max_rotor_rpm_; }
   [[nodiscard]] Scalar altitude_change_m() const noexcept { return plant_.state().position_m.z(); }
+  /// Largest drop below the altitude at the fault time (metrics.hpp), every mode.
+  [[nodiscard]] Scalar altitude_loss_m() const noexcept { return altitude_loss_.altitude_loss_m(); }
+  /// The setpoint of the last step.
+  [[nodiscard]] const Setpoint<Scalar>& setpoint() const noexcept { return setpoint_; }
   [[nodiscard]] Status init_status() const noexcept { return init_status_; }
   [[nodiscard]] const Plant<Scalar, 4>& plant() const noexcept { return plant_; }
   [[nodiscard]] const Controller& controller() const noexcept { return loop_.controller(); }
@@ -253,6 +289,7 @@ class ClosedLoop {
   AttitudeLoop<Scalar, Controller> loop_;
   MetricsAccumulator<Scalar> metrics_;
   MetricsAccumulator<Scalar> estimate_metrics_;
+  AltitudeLossAccumulator<Scalar> altitude_loss_;
   Setpoint<Scalar> setpoint_{};
   Vec3<Scalar> gyro_offset_ = Vec3<Scalar>::Zero();
   Status init_status_ = Status::ok;

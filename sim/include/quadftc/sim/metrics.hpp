@@ -6,7 +6,8 @@
 /// from yaw; yaw drift = true ZYX yaw minus the initial true yaw, wrapped to (-180, 180]
 /// deg. The reference time t_ref is the fault time t_af, or 0 when the run has no fault.
 /// - peak tilt: max over samples with t >= t_ref;
-/// - rms tilt: over samples with t >= t_ref + rms_delay_s (2 s by default);
+/// - rms tilt: over samples with t_ref + rms_delay_s <= t <= t_ref + rms_delay_s + rms_window_s
+///   (delay 2 s and an unbounded window by default);
 /// - recovery time: from t_ref until the tilt stays within recovery_band_deg (2 deg):
 ///   t(first sample after the last one outside the band) - t_ref; 0 when the tilt never
 ///   left the band after t_ref; "never" (recovered() false) when the last sample is
@@ -28,6 +29,7 @@ namespace quadftc::sim {
 template <typename Scalar>
 struct MetricsParams {
   Scalar rms_delay_s = Scalar(2);
+  Scalar rms_window_s = std::numeric_limits<Scalar>::infinity();
   Scalar recovery_band_deg = Scalar(2);
   Scalar divergence_tilt_deg = Scalar(60);
 };
@@ -90,7 +92,7 @@ class MetricsAccumulator {
         outside_at_end_ = false;
       }
     }
-    if (t_s >= reference_s_ + params_.rms_delay_s) {
+    if (t_s >= reference_s_ + params_.rms_delay_s && t_s <= reference_s_ + params_.rms_delay_s + params_.rms_window_s) {
       sum_sq_tilt_.add(tilt_deg * tilt_deg);
       ++rms_samples_;
     }
@@ -133,6 +135,34 @@ class MetricsAccumulator {
   bool pending_recovery_ = false;
   bool outside_at_end_ = false;
   bool diverged_ = false;
+};
+
+/// Altitude lost after the reference time t_ref (the fault time, or 0 without a fault):
+/// max(0, max over t >= t_ref of p_z(t) - p_z(t_ref)) with p_z NED (down positive), p_z(t_ref)
+/// the first sample at or after t_ref. Recorded in every mode: in the attitude mode the laws
+/// hold attitude with the model's hover thrust, and a lost rotor shows up only here.
+template <typename Scalar>
+class AltitudeLossAccumulator {
+ public:
+  explicit AltitudeLossAccumulator(Scalar fault_time_s) noexcept
+      : reference_s_(std::isfinite(fault_time_s) ? fault_time_s : Scalar(0)) {}
+
+  void add(Scalar t_s, Scalar position_z_m) noexcept {
+    if (!(t_s >= reference_s_) || !std::isfinite(position_z_m)) return;
+    if (!has_reference_) {
+      reference_z_m_ = position_z_m;
+      has_reference_ = true;
+    }
+    const Scalar drop = position_z_m - reference_z_m_;
+    if (drop > loss_m_) loss_m_ = drop;
+  }
+  [[nodiscard]] Scalar altitude_loss_m() const noexcept { return loss_m_; }
+
+ private:
+  Scalar reference_s_;
+  Scalar reference_z_m_ = Scalar(0);
+  Scalar loss_m_ = Scalar(0);
+  bool has_reference_ = false;
 };
 
 }  // namespace quadftc::sim

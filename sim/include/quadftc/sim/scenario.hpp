@@ -9,12 +9,19 @@
 /// Every scenario starts in hover, level unless stated, with the rotors at hover speed.
 /// The paper's experiments "reduce the rotation speed to 80 %" but set alpha = beta = 0.8
 /// (Section 6.2); exp1/exp2 follow the equations, speed-loss is the k^2 reading
-/// (DESIGN.md §4).
+/// (docs/theory.md). A scenario may also carry a setpoint schedule (an attitude manoeuvre,
+/// an altitude change): piecewise linear in ZYX Euler angles and p_z between knots sorted by
+/// time, the level hover setpoint (q_d = 1, p_zd = 0) before the first knot, the last knot's
+/// value after the last; two knots at the same time make a step.
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <cstring>
 #include <limits>
 
+#include "quadftc/backstepping.hpp"
+#include "quadftc/quaternion.hpp"
 #include "quadftc/sim/faults.hpp"
 #include "quadftc/types.hpp"
 
@@ -33,18 +40,74 @@ enum class ScenarioId : std::uint8_t {
 
 inline constexpr int kScenarioCount = 8;
 
-/// A scenario: the fault schedule and the initial condition.
+/// One knot of a setpoint schedule.
+template <typename Scalar>
+struct SetpointKnot {
+  Scalar t_s = Scalar(0);
+  Scalar roll_rad = Scalar(0);   ///< ZYX Euler angles of q_d
+  Scalar pitch_rad = Scalar(0);
+  Scalar yaw_rad = Scalar(0);
+  Scalar position_z_m = Scalar(0);  ///< p_zd, NED (altitude mode only)
+};
+
+/// Largest number of knots of a setpoint schedule.
+inline constexpr int kMaxSetpointKnots = 12;
+
+/// Setpoint over time (file comment); no knots: level hover throughout.
+template <typename Scalar>
+struct SetpointSchedule {
+  std::array<SetpointKnot<Scalar>, static_cast<std::size_t>(kMaxSetpointKnots)> knots{};
+  int knot_count = 0;
+
+  [[nodiscard]] bool empty() const noexcept { return knot_count <= 0; }
+
+  /// The interpolated knot at time t (all zero before the first knot).
+  [[nodiscard]] SetpointKnot<Scalar> knot_at(Scalar t) const noexcept {
+    const int n = knot_count < kMaxSetpointKnots ? knot_count : kMaxSetpointKnots;
+    SetpointKnot<Scalar> out{};
+    out.t_s = t;
+    if (n <= 0 || !(t >= knots[0].t_s)) return out;
+    for (int i = 1; i < n; ++i) {
+      const SetpointKnot<Scalar>& b = knots[static_cast<std::size_t>(i)];
+      if (t < b.t_s) {
+        const SetpointKnot<Scalar>& a = knots[static_cast<std::size_t>(i - 1)];
+        const Scalar span = b.t_s - a.t_s;
+        const Scalar f = span > Scalar(0) ? (t - a.t_s) / span : Scalar(1);
+        out.roll_rad = a.roll_rad + f * (b.roll_rad - a.roll_rad);
+        out.pitch_rad = a.pitch_rad + f * (b.pitch_rad - a.pitch_rad);
+        out.yaw_rad = a.yaw_rad + f * (b.yaw_rad - a.yaw_rad);
+        out.position_z_m = a.position_z_m + f * (b.position_z_m - a.position_z_m);
+        return out;
+      }
+    }
+    out = knots[static_cast<std::size_t>(n - 1)];
+    out.t_s = t;
+    return out;
+  }
+
+  /// The controller's setpoint at time t.
+  [[nodiscard]] Setpoint<Scalar> at(Scalar t) const noexcept {
+    const SetpointKnot<Scalar> k = knot_at(t);
+    Setpoint<Scalar> sp{};
+    sp.attitude = from_euler_zyx<Scalar>(k.roll_rad, k.pitch_rad, k.yaw_rad);
+    sp.position_z_m = k.position_z_m;
+    return sp;
+  }
+};
+
+/// A scenario: the fault schedule, the setpoint schedule and the initial condition.
 template <typename Scalar>
 struct Scenario {
-  ScenarioId id;
-  const char* name;         ///< CLI name
-  const char* description;  ///< one line
-  FaultSchedule<Scalar, 4> faults;
-  Scalar fault_time_s;      ///< t_af; infinity when there is no fault
-  Scalar duration_s;        ///< default run length
-  Scalar initial_roll_rad;  ///< initial ZYX attitude of the released vehicle
-  Scalar initial_pitch_rad;
-  Scalar initial_yaw_rad;
+  ScenarioId id = ScenarioId::exp1;
+  const char* name = "";         ///< CLI name
+  const char* description = "";  ///< one line
+  FaultSchedule<Scalar, 4> faults{};
+  Scalar fault_time_s = std::numeric_limits<Scalar>::infinity();  ///< t_af; infinity when there is no fault
+  Scalar duration_s = Scalar(15);      ///< default run length
+  Scalar initial_roll_rad = Scalar(0);  ///< initial ZYX attitude of the released vehicle
+  Scalar initial_pitch_rad = Scalar(0);
+  Scalar initial_yaw_rad = Scalar(0);
+  SetpointSchedule<Scalar> setpoint{};  ///< empty: level hover
 };
 
 /// Default fault time and run length of every scenario [s].
@@ -89,8 +152,11 @@ template <typename Scalar>
 template <typename Scalar>
 [[nodiscard]] inline Scenario<Scalar> make_scenario(ScenarioId id, Scalar t_af = default_fault_time_s<Scalar>(),
                                                     Scalar duration_s = default_duration_s<Scalar>()) noexcept {
-  Scenario<Scalar> s{id, scenario_name(id), "", FaultSchedule<Scalar, 4>{}, t_af, duration_s,
-                     Scalar(0),     Scalar(0), Scalar(0)};
+  Scenario<Scalar> s{};
+  s.id = id;
+  s.name = scenario_name(id);
+  s.fault_time_s = t_af;
+  s.duration_s = duration_s;
   auto& r = s.faults.rotor;
   switch (id) {
     case ScenarioId::exp1:
