@@ -1,0 +1,64 @@
+#!/usr/bin/env python3
+"""Checks a campaign.json: every record has the documented fields, values are finite where
+they must be and consistent with each other (recovery within the run, healthy runs finite,
+estimate columns null exactly for the laws that do not estimate). Not the issue's targets."""
+import json
+import math
+import os
+import sys
+
+REQUIRED = ["scenario", "controller", "mode", "rotor", "alpha", "beta", "shape", "mismatch", "seed", "finite",
+            "recovered", "peak_tilt_deg", "rms_tilt_deg", "recovery_time_s", "altitude_loss_m",
+            "est_error_faulted", "max_est_healthy", "detect_time_s", "false_detections"]
+ESTIMATING = {"adaptive", "adaptive-gradient"}
+
+
+def fail(msg):
+    print("check_campaign: " + msg)
+    sys.exit(1)
+
+
+def main():
+    path = sys.argv[1]
+    with open(path) as f:
+        doc = json.load(f)
+    runs = doc.get("runs")
+    if not runs:
+        fail("no runs")
+    for r in runs:
+        name = "run %s (%s, %s)" % (r.get("run"), r.get("scenario"), r.get("controller"))
+        for k in REQUIRED:
+            if k not in r:
+                fail("%s: missing field %s" % (name, k))
+        if not 0.0 <= r["alpha"] <= 1.0 or not 0.0 <= r["beta"] <= 1.0:
+            fail("%s: alpha/beta out of [0, 1]" % name)
+        if r["scenario"] == "healthy" and not (r["finite"] and r["recovered"]):
+            fail("%s: the healthy case must stay finite and within the band" % name)
+        for k in ("peak_tilt_deg", "rms_tilt_deg", "altitude_loss_m"):
+            v = r[k]
+            if r["finite"] and (v is None or not math.isfinite(v) or v < 0.0):
+                fail("%s: %s must be a finite non-negative number, got %r" % (name, k, v))
+        if r["finite"] and r["peak_tilt_deg"] + 1e-9 < r["rms_tilt_deg"]:
+            fail("%s: rms tilt above the peak" % name)
+        rec = r["recovery_time_s"]
+        if r["recovered"]:
+            if rec is None or not 0.0 <= rec <= doc["duration_s"]:
+                fail("%s: recovery time %r outside [0, duration]" % (name, rec))
+        elif rec is not None:
+            fail("%s: recovery time given for a run that did not recover" % name)
+        est = r["controller"] in ESTIMATING
+        if est != (r["max_est_healthy"] is not None):
+            fail("%s: max_est_healthy must be given exactly for the estimating laws" % name)
+        if est and r["rotor"] >= 1 and r["finite"] and r["est_error_faulted"] is None:
+            fail("%s: faulted run without est_error_faulted" % name)
+        if r["rotor"] == 0 and r["detect_time_s"] is not None:
+            fail("%s: detection time without a fault" % name)
+        if not isinstance(r["false_detections"], int) or r["false_detections"] < 0:
+            fail("%s: false_detections must be a count" % name)
+        if "series_file" in r and not os.path.isfile(os.path.join(os.path.dirname(path), r["series_file"])):
+            fail("%s: series file %s missing" % (name, r["series_file"]))
+    print("check_campaign: %d runs OK" % len(runs))
+
+
+if __name__ == "__main__":
+    main()

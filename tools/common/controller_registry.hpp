@@ -1,0 +1,92 @@
+#pragma once
+// The controllers the desktop CLIs (quadftc-sim, quadftc-campaign) can fly, as one table.
+//
+// Each row names a controller and builds it from the common settings; the result is a
+// std::variant of the library's law types, and the caller std::visit()s it once per run to
+// instantiate sim::ClosedLoop<Scalar, Law> (the loop itself stays statically typed and
+// allocation-free). To add a controller: add its type to AnyController and one row to
+// controller_table(); both CLIs, their --help and the campaign's default list pick it up.
+//
+// Today "adaptive" and "adaptive-gradient" are both the tracking-error gradient law of
+// eqs. (28)-(34) (quadftc::AdaptiveFtc); "adaptive" becomes the composite law when it lands.
+
+#include <array>
+#include <cstddef>
+#include <string>
+#include <variant>
+
+#include "quadftc/sim/controllers.hpp"
+
+namespace quadftc::cli {
+
+/// What every controller is built from.
+struct ControllerSettings {
+  bool paper_preset = false;  ///< Table 2 gains (true) or the tuned ones
+  bool altitude = false;      ///< ControlMode::altitude_attitude
+  double sigma_rho = -1.0;    ///< < 0: the preset's adaptation gain (all rotors)
+  double sigma_kappa = -1.0;
+};
+
+template <typename S>
+using AnyController = std::variant<AdaptiveFtc<S>, NominalBackstepping<S>, PidAttitude<S>>;
+
+template <typename S>
+struct ControllerRow {
+  const char* name;
+  const char* description;
+  bool estimates;  ///< reports per-rotor fault estimates
+  AnyController<S> (*make)(const ControllerSettings&);
+};
+
+namespace detail {
+template <typename S>
+AnyController<S> make_gradient_adaptive(const ControllerSettings& s) {
+  AdaptationGains<S> a = s.paper_preset ? presets::paper_adaptation<S>() : presets::tuned_adaptation<S>();
+  for (std::size_t r = 0; r < 4; ++r) {
+    if (s.sigma_rho >= 0.0) a.sigma_rho[r] = static_cast<S>(s.sigma_rho);
+    if (s.sigma_kappa >= 0.0) a.sigma_kappa[r] = static_cast<S>(s.sigma_kappa);
+  }
+  return sim::make_adaptive<S>(s.paper_preset, s.altitude, a);
+}
+template <typename S>
+AnyController<S> make_nominal(const ControllerSettings& s) {
+  return sim::make_nominal<S>(s.paper_preset, s.altitude);
+}
+template <typename S>
+AnyController<S> make_pid(const ControllerSettings& s) {
+  return sim::make_pid<S>(s.altitude);
+}
+}  // namespace detail
+
+/// The table (order: the campaign's default order).
+template <typename S>
+[[nodiscard]] inline const std::array<ControllerRow<S>, 4>& controller_table() {
+  static const std::array<ControllerRow<S>, 4> table{{
+      {"adaptive", "adaptive FTC (today: the gradient law of eqs. 28-34)", true, &detail::make_gradient_adaptive<S>},
+      {"adaptive-gradient", "adaptive FTC, the paper's tracking-error gradient law (eqs. 28-34)", true,
+       &detail::make_gradient_adaptive<S>},
+      {"nominal", "nominal backstepping (eqs. 25-26)", false, &detail::make_nominal<S>},
+      {"pid", "PID baseline (presets::tuned_pid)", false, &detail::make_pid<S>},
+  }};
+  return table;
+}
+
+/// Row of a controller name, or nullptr.
+template <typename S>
+[[nodiscard]] inline const ControllerRow<S>* find_controller(const std::string& name) {
+  for (const auto& row : controller_table<S>())
+    if (name == row.name) return &row;
+  return nullptr;
+}
+
+/// "adaptive, adaptive-gradient, nominal, pid" (for messages).
+[[nodiscard]] inline std::string controller_names() {
+  std::string out;
+  for (const auto& row : controller_table<double>()) {
+    if (!out.empty()) out += ", ";
+    out += row.name;
+  }
+  return out;
+}
+
+}  // namespace quadftc::cli
