@@ -1,7 +1,11 @@
 # quadftc-sim: the closed-loop simulation CLI. Scenarios, plant and metrics live
-# in sim/sim/include/quadftc/sim/ (quadftc::sim); this target only parses arguments and writes files.
+# in sim/include/quadftc/sim/ (quadftc::sim); this target parses arguments (CLI11), reads
+# scenario files (nlohmann-json, tools/common/scenario_file.hpp) and writes files.
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 add_executable(quadftc-sim main.cpp)
-target_link_libraries(quadftc-sim PRIVATE quadftc::sim)
+target_include_directories(quadftc-sim PRIVATE ${PROJECT_SOURCE_DIR}/tools/common)
+target_link_libraries(quadftc-sim PRIVATE quadftc::sim CLI11::CLI11 nlohmann_json::nlohmann_json)
 quadftc_strict_warnings(quadftc-sim)
 
 if(QUADFTC_BUILD_TESTS)
@@ -13,6 +17,8 @@ if(QUADFTC_BUILD_TESTS)
     COMMAND quadftc-sim --scenario exp1 --controller adaptive --preset tuned
             --out ${sim_out}/exp1_adaptive --seed 1 --log-every 1)
   add_test(NAME sim_cli_list COMMAND quadftc-sim --list)
+  add_test(NAME sim_cli_help COMMAND quadftc-sim --help)
+  set_tests_properties(sim_cli_help PROPERTIES PASS_REGULAR_EXPRESSION "--scenario-file")
   add_test(NAME sim_cli_bad_scenario COMMAND quadftc-sim --scenario nope --controller adaptive
            --preset tuned --out ${sim_out}/bad)
   set_tests_properties(sim_cli_bad_scenario PROPERTIES WILL_FAIL TRUE)
@@ -21,12 +27,49 @@ if(QUADFTC_BUILD_TESTS)
   set_tests_properties(sim_cli_bad_number PROPERTIES WILL_FAIL TRUE)
   add_test(NAME sim_cli_missing_out COMMAND quadftc-sim --scenario exp1 --controller pid --preset tuned)
   set_tests_properties(sim_cli_missing_out PROPERTIES WILL_FAIL TRUE)
+
+  # Scenario files: the shipped exp1.json flies like --scenario exp1 (same metrics.json
+  # numbers, checked by compare_metrics.py), and bad files fail with a message naming the
+  # field. A failing command's exit status and its message are both checked by
+  # expect_failure.cmake (ctest's WILL_FAIL inverts PASS_REGULAR_EXPRESSION's verdict, so
+  # the two properties cannot be combined for this).
+  add_test(NAME sim_cli_file_exp1
+    COMMAND quadftc-sim --scenario-file ${CMAKE_CURRENT_SOURCE_DIR}/scenarios/exp1.json --controller adaptive
+            --preset tuned --out ${sim_out}/file_exp1 --seed 1 --log-every 1)
+  # bad_scenarios/expected.txt: one line per bad file, "NAME REGEX" (the message it must print).
+  file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/bad_scenarios/expected.txt expectations)
+  foreach(line IN LISTS expectations)
+    string(REGEX MATCH "^([^ ]+) (.*)$" _ "${line}")
+    set(bad_name ${CMAKE_MATCH_1})
+    set(bad_regex ${CMAKE_MATCH_2})
+    add_test(NAME sim_cli_bad_file_${bad_name}
+      COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:quadftc-sim>;--scenario-file;${CMAKE_CURRENT_SOURCE_DIR}/bad_scenarios/${bad_name}.json;--controller;pid;--preset;tuned;--out;${sim_out}/bad_file"
+              "-DREGEX=${bad_regex}" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
+  endforeach()
+
+  # The shipped scenario files equal the built-in named scenarios (scenario.hpp).
+  find_package(GTest)
+  if(GTest_FOUND)
+    add_executable(test_scenario_files test_scenario_files.cpp)
+    target_include_directories(test_scenario_files PRIVATE ${PROJECT_SOURCE_DIR}/tools/common)
+    target_link_libraries(test_scenario_files PRIVATE quadftc::sim nlohmann_json::nlohmann_json GTest::gtest_main)
+    target_compile_definitions(test_scenario_files PRIVATE
+      QUADFTC_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenarios"
+      QUADFTC_BAD_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/bad_scenarios")
+    quadftc_strict_warnings(test_scenario_files)
+    add_test(NAME test_scenario_files COMMAND test_scenario_files)
+  endif()
+
   if(Python3_Interpreter_FOUND)
     # metrics.json recomputed from the CSV of the same run, and the exp1 acceptance checks.
     add_test(NAME sim_cli_metrics_match_csv
       COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_metrics.py
               ${sim_out}/exp1_adaptive --expect-stable)
     set_tests_properties(sim_cli_metrics_match_csv PROPERTIES DEPENDS sim_cli_exp1_adaptive)
+    add_test(NAME sim_cli_file_exp1_matches_named
+      COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/compare_metrics.py
+              ${sim_out}/exp1_adaptive/metrics.json ${sim_out}/file_exp1/metrics.json)
+    set_tests_properties(sim_cli_file_exp1_matches_named PROPERTIES DEPENDS "sim_cli_exp1_adaptive;sim_cli_file_exp1")
     add_test(NAME sim_cli_tilt20_nominal
       COMMAND quadftc-sim --scenario no-fault-tilt20 --controller nominal --preset tuned
               --out ${sim_out}/tilt20_nominal --seed 3 --log-every 1 --duration 6)

@@ -1,29 +1,35 @@
 // quadftc-sim: run one closed-loop scenario and write its time series and metrics.
 //
-//   quadftc-sim --scenario NAME --controller adaptive|nominal|pid --preset paper|tuned
+//   quadftc-sim (--scenario NAME | --scenario-file FILE.json) --controller NAME --preset paper|tuned
 //               --out DIR [--seed N] [--duration S] [--fault-time S] [--altitude]
 //               [--no-mag] [--imu mpu9250|uncalibrated|ideal] [--scalar float|double]
 //               [--log-every N] [--substeps N] [--drag K]
 //               [--sigma-rho S] [--sigma-kappa S]   (adaptation gains, all rotors)
 //   quadftc-sim --list
+//   quadftc-sim --help                                (generated from the options below)
 //
 // Writes DIR/timeseries.csv and DIR/metrics.json. Everything that simulates lives in
-// sim/sim/include/quadftc/sim/; this file parses arguments and formats output.
-
-#include <sys/stat.h>
+// sim/include/quadftc/sim/; scenario files are read by tools/common/scenario_file.hpp
+// (format: docs/simulation.md; the named scenarios as files: tools/sim/scenarios/); the
+// controllers come from the table in tools/common/controller_registry.hpp. This file
+// parses arguments and formats output.
 
 #include <algorithm>
-#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <cstdlib>
-#include <cstring>
+#include <filesystem>
 #include <limits>
+#include <optional>
 #include <string>
+#include <variant>
 
+#include <CLI/CLI.hpp>
+
+#include "controller_registry.hpp"
 #include "quadftc/sim/closed_loop.hpp"
+#include "scenario_file.hpp"
 
 namespace {
 
@@ -31,6 +37,7 @@ using quadftc::sim::ScenarioId;
 
 struct Options {
   std::string scenario;
+  std::string scenario_file;
   std::string controller;
   std::string preset;
   std::string out;
@@ -43,20 +50,12 @@ struct Options {
   double sigma_rho = -1.0;    // < 0: the preset's adaptation gains
   double sigma_kappa = -1.0;
   bool altitude = false;
-  bool use_mag = true;
+  bool no_mag = false;
+  bool imu_given = false;
   long log_every = 5;
   long substeps = 4;
+  bool substeps_given = false;
 };
-
-void usage(std::FILE* f) {
-  std::fprintf(f,
-               "usage: quadftc-sim --scenario NAME --controller adaptive|nominal|pid --preset paper|tuned\n"
-               "                   --out DIR [--seed N] [--duration S] [--fault-time S] [--altitude]\n"
-               "                   [--no-mag] [--imu mpu9250|uncalibrated|ideal] [--scalar float|double]\n"
-               "                   [--log-every N] [--substeps N] [--drag K_PER_S]\n"
-               "                   [--sigma-rho S] [--sigma-kappa S]\n"
-               "       quadftc-sim --list\n");
-}
 
 void list_scenarios() {
   for (int i = 0; i < quadftc::sim::kScenarioCount; ++i) {
@@ -65,133 +64,80 @@ void list_scenarios() {
   }
 }
 
-bool parse_double(const char* text, double& out) {
-  if (text == nullptr || *text == '\0') return false;
-  char* end = nullptr;
-  errno = 0;
-  const double v = std::strtod(text, &end);
-  if (errno != 0 || end == text || *end != '\0' || !std::isfinite(v)) return false;
-  out = v;
-  return true;
+std::string scenario_names() {
+  std::string out;
+  for (int i = 0; i < quadftc::sim::kScenarioCount; ++i) {
+    if (!out.empty()) out += ", ";
+    out += quadftc::sim::scenario_name(static_cast<ScenarioId>(i));
+  }
+  return out;
 }
 
-bool parse_long(const char* text, long& out) {
-  if (text == nullptr || *text == '\0') return false;
-  char* end = nullptr;
-  errno = 0;
-  const long v = std::strtol(text, &end, 10);
-  if (errno != 0 || end == text || *end != '\0') return false;
-  out = v;
-  return true;
-}
-
-bool parse_u64(const char* text, std::uint64_t& out) {
-  if (text == nullptr || *text == '\0' || *text == '-') return false;
-  char* end = nullptr;
-  errno = 0;
-  const unsigned long long v = std::strtoull(text, &end, 10);
-  if (errno != 0 || end == text || *end != '\0') return false;
-  out = static_cast<std::uint64_t>(v);
-  return true;
-}
+// A check that the value is a finite number in (0, 3600] seconds.
+const CLI::Validator kSeconds = CLI::Validator(
+    [](std::string& v) -> std::string {
+      double x = 0.0;
+      if (!CLI::detail::lexical_cast(v, x) || !std::isfinite(x) || !(x > 0.0) || x > 3600.0)
+        return "needs a number of seconds in (0, 3600], got '" + v + "'";
+      return {};
+    },
+    "SECONDS in (0, 3600]");
 
 // 0: run, 1: error (message printed), 2: --list / --help done.
 int parse(int argc, char** argv, Options& o) {
+  CLI::App app{"quadftc-sim: run one closed-loop scenario; writes DIR/timeseries.csv and DIR/metrics.json"};
+  app.set_help_flag("-h,--help", "print this help and exit");
+  bool list = false;
+  app.add_flag("--list", list, "list the named scenarios and exit");
+  auto* named = app.add_option("--scenario", o.scenario, "named scenario: " + scenario_names());
+  auto* file = app.add_option("--scenario-file", o.scenario_file, "scenario file (JSON, docs/simulation.md)")
+                   ->check(CLI::ExistingFile);
+  named->excludes(file);
+  app.add_option("--controller", o.controller, "controller: " + quadftc::cli::controller_names());
+  app.add_option("--preset", o.preset, "gain preset")->check(CLI::IsMember({"paper", "tuned"}));
+  app.add_option("--out", o.out, "output directory (created)");
+  app.add_option("--seed", o.seed, "IMU noise seed (non-negative integer)");
+  app.add_option("--duration", o.duration_s, "run length [s] (default: the scenario's)")->check(kSeconds);
+  app.add_option("--fault-time", o.fault_time_s, "fault time t_af [s] of a named scenario (default 5)")
+      ->check(kSeconds)
+      ->excludes(file);
+  app.add_flag("--altitude", o.altitude, "close the altitude loop (ControlMode::altitude_attitude)");
+  app.add_flag("--no-mag", o.no_mag, "6-axis filter (no magnetometer)");
+  auto* imu = app.add_option("--imu", o.imu, "IMU model")->check(CLI::IsMember({"mpu9250", "uncalibrated", "ideal"}));
+  app.add_option("--scalar", o.scalar, "floating-point type of the loop")->check(CLI::IsMember({"float", "double"}));
+  app.add_option("--log-every", o.log_every, "write every N-th control step to the CSV")->check(CLI::Range(1L, 1000L));
+  auto* sub = app.add_option("--substeps", o.substeps, "plant RK4 steps per control period")->check(CLI::Range(1L, 1000L));
+  app.add_option("--drag", o.drag_per_s, "horizontal linear drag of the plant [1/s]")->check(CLI::Range(0.0, 10.0));
+  app.add_option("--sigma-rho", o.sigma_rho, "thrust adaptation gain, all rotors (adaptive laws)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--sigma-kappa", o.sigma_kappa, "drag adaptation gain, all rotors (adaptive laws)")
+      ->check(CLI::NonNegativeNumber);
   if (argc <= 1) {
-    usage(stderr);
+    std::fprintf(stderr, "%s", app.help().c_str());
     return 1;
   }
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    const auto value = [&](const char* name) -> const char* {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "quadftc-sim: %s needs a value\n", name);
-        return nullptr;
-      }
-      return argv[++i];
-    };
-    if (a == "--list") {
-      list_scenarios();
-      return 2;
-    }
-    if (a == "--help" || a == "-h") {
-      usage(stdout);
-      return 2;
-    }
-    if (a == "--altitude") {
-      o.altitude = true;
-    } else if (a == "--no-mag") {
-      o.use_mag = false;
-    } else if (a == "--scenario" || a == "--controller" || a == "--preset" || a == "--out" || a == "--imu" ||
-               a == "--scalar") {
-      const char* v = value(a.c_str());
-      if (v == nullptr) return 1;
-      (a == "--scenario"     ? o.scenario
-       : a == "--controller" ? o.controller
-       : a == "--preset"     ? o.preset
-       : a == "--out"        ? o.out
-       : a == "--imu"        ? o.imu
-                             : o.scalar) = v;
-    } else if (a == "--seed") {
-      if (!parse_u64(value("--seed"), o.seed)) {
-        std::fprintf(stderr, "quadftc-sim: --seed needs a non-negative integer\n");
-        return 1;
-      }
-    } else if (a == "--duration" || a == "--fault-time") {
-      double v = 0.0;
-      if (!parse_double(value(a.c_str()), v) || v <= 0.0 || v > 3600.0) {
-        std::fprintf(stderr, "quadftc-sim: %s needs a number of seconds in (0, 3600]\n", a.c_str());
-        return 1;
-      }
-      (a == "--duration" ? o.duration_s : o.fault_time_s) = v;
-    } else if (a == "--sigma-rho" || a == "--sigma-kappa") {
-      double& v = a == "--sigma-rho" ? o.sigma_rho : o.sigma_kappa;
-      if (!parse_double(value(a.c_str()), v) || v < 0.0) {
-        std::fprintf(stderr, "quadftc-sim: %s needs a non-negative number\n", a.c_str());
-        return 1;
-      }
-    } else if (a == "--drag") {
-      if (!parse_double(value("--drag"), o.drag_per_s) || o.drag_per_s < 0.0 || o.drag_per_s > 10.0) {
-        std::fprintf(stderr, "quadftc-sim: --drag needs a number in [0, 10] (1/s)\n");
-        return 1;
-      }
-    } else if (a == "--log-every" || a == "--substeps") {
-      long v = 0;
-      if (!parse_long(value(a.c_str()), v) || v < 1 || v > 1000) {
-        std::fprintf(stderr, "quadftc-sim: %s needs an integer in [1, 1000]\n", a.c_str());
-        return 1;
-      }
-      (a == "--log-every" ? o.log_every : o.substeps) = v;
-    } else {
-      std::fprintf(stderr, "quadftc-sim: unknown argument '%s'\n", a.c_str());
-      usage(stderr);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    (void)app.exit(e);
+    return 2;
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "quadftc-sim: %s\n", e.what());
+    return 1;
+  }
+  if (list) {
+    list_scenarios();
+    return 2;
+  }
+  o.imu_given = imu->count() > 0;
+  o.substeps_given = sub->count() > 0;
+  if (o.scenario_file.empty()) {
+    ScenarioId id{};
+    if (o.scenario.empty() || !quadftc::sim::scenario_from_name(o.scenario.c_str(), id)) {
+      std::fprintf(stderr, "quadftc-sim: --scenario must be one of: %s (got '%s'), or give --scenario-file\n",
+                   scenario_names().c_str(), o.scenario.c_str());
       return 1;
     }
-  }
-  ScenarioId id{};
-  if (o.scenario.empty() || !quadftc::sim::scenario_from_name(o.scenario.c_str(), id)) {
-    std::fprintf(stderr, "quadftc-sim: --scenario must be one of:");
-    for (int i = 0; i < quadftc::sim::kScenarioCount; ++i)
-      std::fprintf(stderr, " %s", quadftc::sim::scenario_name(static_cast<ScenarioId>(i)));
-    std::fprintf(stderr, " (got '%s')\n", o.scenario.c_str());
-    return 1;
-  }
-  if (o.controller != "adaptive" && o.controller != "nominal" && o.controller != "pid") {
-    std::fprintf(stderr, "quadftc-sim: --controller must be adaptive, nominal or pid (got '%s')\n",
-                 o.controller.c_str());
-    return 1;
-  }
-  if (o.preset != "paper" && o.preset != "tuned") {
-    std::fprintf(stderr, "quadftc-sim: --preset must be paper or tuned (got '%s')\n", o.preset.c_str());
-    return 1;
-  }
-  if (o.imu != "mpu9250" && o.imu != "uncalibrated" && o.imu != "ideal") {
-    std::fprintf(stderr, "quadftc-sim: --imu must be mpu9250, uncalibrated or ideal (got '%s')\n", o.imu.c_str());
-    return 1;
-  }
-  if (o.scalar != "float" && o.scalar != "double") {
-    std::fprintf(stderr, "quadftc-sim: --scalar must be float or double (got '%s')\n", o.scalar.c_str());
-    return 1;
   }
   if (o.out.empty()) {
     std::fprintf(stderr, "quadftc-sim: --out DIR is required\n");
@@ -201,15 +147,9 @@ int parse(int argc, char** argv, Options& o) {
 }
 
 bool make_dirs(const std::string& path) {
-  std::string partial;
-  for (std::size_t i = 0; i <= path.size(); ++i) {
-    if (i == path.size() || path[i] == '/') {
-      if (!partial.empty() && ::mkdir(partial.c_str(), 0755) != 0 && errno != EEXIST) return false;
-    }
-    if (i < path.size()) partial += path[i];
-  }
-  struct stat st {};
-  return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+  std::error_code ec;
+  std::filesystem::create_directories(path, ec);
+  return std::filesystem::is_directory(path, ec);
 }
 
 // JSON number, or null when not finite.
@@ -262,22 +202,23 @@ void csv_row(std::FILE* f, const quadftc::sim::StepRecord<S>& r) {
                static_cast<unsigned>(r.status));
 }
 
-template <typename S, class Controller>
-int run(const Options& o, Controller controller) {
-  using namespace quadftc;
-  sim::ScenarioId id{};
-  (void)sim::scenario_from_name(o.scenario.c_str(), id);
-  const S t_af = o.fault_time_s > 0.0 ? static_cast<S>(o.fault_time_s) : sim::default_fault_time_s<S>();
-  const S duration = o.duration_s > 0.0 ? static_cast<S>(o.duration_s) : sim::default_duration_s<S>();
-  sim::SimConfig<S> cfg = sim::default_config<S>(sim::make_scenario<S>(id, t_af, duration), o.seed);
-  cfg.imu = o.imu == "ideal"          ? sim::ideal_imu<S>()
-            : o.imu == "uncalibrated" ? sim::mpu9250_uncalibrated_imu<S>()
-                                      : sim::mpu9250_imu<S>();
-  cfg.use_mag = o.use_mag;
-  cfg.altitude_loop = o.altitude;
-  cfg.substeps = static_cast<int>(o.substeps);
-  if (o.drag_per_s >= 0.0) cfg.drag_per_s = static_cast<S>(o.drag_per_s);
+// What a run resolved to: the CLI's options over the scenario file's fields over the defaults.
+template <typename S>
+struct Resolved {
+  std::string scenario;
+  std::string controller;
+  std::string preset;
+  std::string imu;
+  bool altitude = false;
+  bool use_mag = true;
+  quadftc::cli::ControllerSettings settings;
+  quadftc::sim::SimConfig<S> cfg;
+};
 
+template <typename S, class Controller>
+int run(const Options& o, const Resolved<S>& rv, Controller controller) {
+  using namespace quadftc;
+  const sim::SimConfig<S>& cfg = rv.cfg;
   if (!make_dirs(o.out)) {
     std::fprintf(stderr, "quadftc-sim: cannot create output directory '%s'\n", o.out.c_str());
     return 1;
@@ -313,10 +254,11 @@ int run(const Options& o, Controller controller) {
     std::fprintf(stderr, "quadftc-sim: cannot write '%s'\n", json_path.c_str());
     return 1;
   }
-  std::fprintf(js, "{\n  \"scenario\": \"%s\",\n  \"controller\": \"%s\",\n  \"preset\": \"%s\",\n", o.scenario.c_str(),
-               o.controller.c_str(), o.preset.c_str());
+  std::fprintf(js, "{\n  \"scenario\": \"%s\",\n  \"controller\": \"%s\",\n  \"preset\": \"%s\",\n",
+               rv.scenario.c_str(), rv.controller.c_str(), rv.preset.c_str());
+  if (!o.scenario_file.empty()) std::fprintf(js, "  \"scenario_file\": \"%s\",\n", o.scenario_file.c_str());
   std::fprintf(js, "  \"mode\": \"%s\",\n  \"scalar\": \"%s\",\n  \"imu\": \"%s\",\n  \"magnetometer\": %s,\n",
-               o.altitude ? "altitude" : "attitude", o.scalar.c_str(), o.imu.c_str(), o.use_mag ? "true" : "false");
+               rv.altitude ? "altitude" : "attitude", o.scalar.c_str(), rv.imu.c_str(), rv.use_mag ? "true" : "false");
   std::fprintf(js, "  \"drag_per_s\": ");
   json_number(js, static_cast<double>(cfg.drag_per_s));
   std::fprintf(js, ",\n  \"seed\": %llu,\n  \"duration_s\": ", static_cast<unsigned long long>(o.seed));
@@ -345,6 +287,8 @@ int run(const Options& o, Controller controller) {
   json_number(js, static_cast<double>(loop.max_rotor_rpm()));
   std::fprintf(js, ",\n  \"altitude_change_m\": ");
   json_number(js, static_cast<double>(loop.altitude_change_m()));
+  std::fprintf(js, ",\n  \"altitude_loss_m\": ");
+  json_number(js, static_cast<double>(loop.altitude_loss_m()));
   std::fprintf(js, ",\n  \"rms_tilt_estimate_deg\": ");
   json_number(js, static_cast<double>(loop.estimate_metrics().rms_tilt_deg()));
   std::fprintf(js, ",\n  \"control_steps\": %ld", step < steps ? step + 1 : steps);
@@ -352,8 +296,8 @@ int run(const Options& o, Controller controller) {
   json_number(js, busy_s > 0.0 ? simulated_s / busy_s : std::numeric_limits<double>::quiet_NaN());
   std::fprintf(js, "\n}\n");
   std::fclose(js);
-  std::printf("%s %s %s %s: peak tilt %.2f deg, rms %.3f deg, %s, %.0fx real time -> %s\n", o.scenario.c_str(),
-              o.controller.c_str(), o.preset.c_str(), o.altitude ? "altitude" : "attitude",
+  std::printf("%s %s %s %s: peak tilt %.2f deg, rms %.3f deg, %s, %.0fx real time -> %s\n", rv.scenario.c_str(),
+              rv.controller.c_str(), rv.preset.c_str(), rv.altitude ? "altitude" : "attitude",
               static_cast<double>(m.peak_tilt_deg()), static_cast<double>(m.rms_tilt_deg()),
               m.diverged() ? "DIVERGED" : "stable", busy_s > 0.0 ? simulated_s / busy_s : 0.0, o.out.c_str());
   return 0;
@@ -361,18 +305,61 @@ int run(const Options& o, Controller controller) {
 
 template <typename S>
 int dispatch(const Options& o) {
-  const bool paper = o.preset == "paper";
-  const bool altitude = o.altitude;
-  if (o.controller == "adaptive") {
-    auto adaptation = paper ? quadftc::presets::paper_adaptation<S>() : quadftc::presets::tuned_adaptation<S>();
-    for (std::size_t s = 0; s < 4; ++s) {
-      if (o.sigma_rho >= 0.0) adaptation.sigma_rho[s] = static_cast<S>(o.sigma_rho);
-      if (o.sigma_kappa >= 0.0) adaptation.sigma_kappa[s] = static_cast<S>(o.sigma_kappa);
+  namespace sim = quadftc::sim;
+  Resolved<S> rv;
+  std::optional<quadftc::cli::ScenarioFile<S>> file;
+  if (!o.scenario_file.empty()) {
+    try {
+      file = quadftc::cli::load_scenario_file<S>(o.scenario_file);
+    } catch (const quadftc::cli::ScenarioFileError& e) {
+      std::fprintf(stderr, "quadftc-sim: %s\n", e.what());
+      return 1;
     }
-    return run<S>(o, quadftc::sim::make_adaptive<S>(paper, altitude, adaptation));
   }
-  if (o.controller == "nominal") return run<S>(o, quadftc::sim::make_nominal<S>(paper, altitude));
-  return run<S>(o, quadftc::sim::make_pid<S>(altitude));  // parse() admits only the three names
+  rv.controller = !o.controller.empty() ? o.controller : (file && file->controller.name ? *file->controller.name : "");
+  rv.preset = !o.preset.empty() ? o.preset : (file && file->controller.preset ? *file->controller.preset : "");
+  const auto* row = quadftc::cli::find_controller<S>(rv.controller);
+  if (row == nullptr) {
+    std::fprintf(stderr, "quadftc-sim: --controller must be one of %s (got '%s')\n",
+                 quadftc::cli::controller_names().c_str(), rv.controller.c_str());
+    return 1;
+  }
+  if (rv.preset != "paper" && rv.preset != "tuned") {
+    std::fprintf(stderr, "quadftc-sim: --preset must be paper or tuned (got '%s')\n", rv.preset.c_str());
+    return 1;
+  }
+  rv.altitude = o.altitude || (file && file->controller.altitude.value_or(false));
+  rv.imu = o.imu_given || !file ? o.imu : file->imu;
+  rv.use_mag = !o.no_mag && (!file || file->use_mag);
+  if (file) {
+    rv.scenario = file->name;
+    sim::Scenario<S> sc = file->named_scenario();
+    if (o.duration_s > 0.0) sc.duration_s = static_cast<S>(o.duration_s);
+    rv.cfg = sim::default_config<S>(sc, o.seed);
+    rv.cfg.mismatch = file->mismatch;
+    if (file->drag_per_s) rv.cfg.drag_per_s = static_cast<S>(*file->drag_per_s);
+    rv.cfg.substeps = o.substeps_given || !file->substeps ? static_cast<int>(o.substeps) : *file->substeps;
+    rv.settings.sigma_rho = file->controller.sigma_rho.value_or(-1.0);
+    rv.settings.sigma_kappa = file->controller.sigma_kappa.value_or(-1.0);
+  } else {
+    sim::ScenarioId id{};
+    (void)sim::scenario_from_name(o.scenario.c_str(), id);  // parse() checked the name
+    rv.scenario = o.scenario;
+    const S t_af = o.fault_time_s > 0.0 ? static_cast<S>(o.fault_time_s) : sim::default_fault_time_s<S>();
+    const S duration = o.duration_s > 0.0 ? static_cast<S>(o.duration_s) : sim::default_duration_s<S>();
+    rv.cfg = sim::default_config<S>(sim::make_scenario<S>(id, t_af, duration), o.seed);
+    rv.cfg.substeps = static_cast<int>(o.substeps);
+  }
+  (void)quadftc::cli::imu_from_name<S>(rv.imu, rv.cfg.imu);  // names checked by CLI11 / the reader
+  rv.cfg.use_mag = rv.use_mag;
+  rv.cfg.altitude_loop = rv.altitude;
+  if (o.drag_per_s >= 0.0) rv.cfg.drag_per_s = static_cast<S>(o.drag_per_s);
+  rv.settings.paper_preset = rv.preset == "paper";
+  rv.settings.altitude = rv.altitude;
+  if (o.sigma_rho >= 0.0) rv.settings.sigma_rho = o.sigma_rho;
+  if (o.sigma_kappa >= 0.0) rv.settings.sigma_kappa = o.sigma_kappa;
+  const auto law = row->make(rv.settings);
+  return std::visit([&](const auto& l) { return run<S>(o, rv, l); }, law);
 }
 
 }  // namespace
