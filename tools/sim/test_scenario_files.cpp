@@ -65,7 +65,7 @@ TEST(ScenarioFiles, ExampleReadsAsWritten) {
   // Rotor 3: piecewise 1 -> 0.85 over [8, 9] s: 0.925 at 8.5 s.
   EXPECT_NEAR(r[2].alpha_at(8.5), 0.925, 1e-12);
   EXPECT_EQ(f.scenario.fault_time_s, 4.0);
-  EXPECT_EQ(f.mismatch.mass_scale, 1.1);
+  EXPECT_EQ(f.mismatch.mass_scale, 0.9);
   EXPECT_EQ(f.mismatch.inertia_scale.x(), 1.25);
   EXPECT_EQ(f.mismatch.cg_offset_m.x(), 0.005);
   EXPECT_EQ(f.mismatch.imu_noise_scale, 3.0);
