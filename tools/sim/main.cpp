@@ -20,12 +20,14 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <optional>
 #include <string>
 #include <variant>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include "controller_registry.hpp"
 #include "quadftc/sim/closed_loop.hpp"
@@ -152,25 +154,6 @@ bool make_dirs(const std::string& path) {
   return std::filesystem::is_directory(path, ec);
 }
 
-// JSON number, or null when not finite.
-void json_number(std::FILE* f, double v) {
-  if (std::isfinite(v)) {
-    std::fprintf(f, "%.9g", v);
-  } else {
-    std::fprintf(f, "null");
-  }
-}
-
-template <typename S>
-void json_vec4(std::FILE* f, const quadftc::Vec4<S>& v) {
-  std::fprintf(f, "[");
-  for (int i = 0; i < 4; ++i) {
-    if (i) std::fprintf(f, ", ");
-    json_number(f, static_cast<double>(v(i)));
-  }
-  std::fprintf(f, "]");
-}
-
 void csv_header(std::FILE* f) {
   std::fprintf(f,
                "t_s,qw,qx,qy,qz,qw_est,qx_est,qy_est,qz_est,roll_deg,pitch_deg,yaw_deg,roll_est_deg,pitch_est_deg,"
@@ -249,53 +232,47 @@ int run(const Options& o, const Resolved<S>& rv, Controller controller) {
 
   const auto& m = loop.metrics();
   const double simulated_s = static_cast<double>(loop.time_s());
-  std::FILE* js = std::fopen(json_path.c_str(), "w");
-  if (js == nullptr) {
+  const auto num = [](double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(); };
+  const auto vec4 = [&](const quadftc::Vec4<S>& v) {
+    nlohmann::ordered_json a = nlohmann::ordered_json::array();
+    for (int i = 0; i < 4; ++i) a.push_back(num(static_cast<double>(v(i))));
+    return a;
+  };
+  nlohmann::ordered_json js;
+  js["scenario"] = rv.scenario;
+  js["controller"] = rv.controller;
+  js["preset"] = rv.preset;
+  if (!o.scenario_file.empty()) js["scenario_file"] = o.scenario_file;
+  js["mode"] = rv.altitude ? "altitude" : "attitude";
+  js["scalar"] = o.scalar;
+  js["imu"] = rv.imu;
+  js["magnetometer"] = rv.use_mag;
+  js["drag_per_s"] = num(static_cast<double>(cfg.drag_per_s));
+  js["seed"] = o.seed;
+  js["duration_s"] = num(simulated_s);
+  js["fault_time_s"] = num(static_cast<double>(m.fault_time_s()));
+  js["peak_tilt_deg_after_fault"] = num(static_cast<double>(m.peak_tilt_deg()));
+  js["rms_tilt_deg"] = num(static_cast<double>(m.rms_tilt_deg()));
+  js["max_abs_yaw_drift_deg"] = num(static_cast<double>(m.max_abs_yaw_drift_deg()));
+  js["recovery_time_s"] = m.recovered() ? num(static_cast<double>(m.recovery_time_s())) : nlohmann::ordered_json();
+  js["saturated_fraction"] = num(static_cast<double>(m.saturated_fraction()));
+  js["diverged"] = m.diverged();
+  js["theta_rho_hat"] = vec4(loop.theta_rho_hat());
+  js["theta_kappa_hat"] = vec4(loop.theta_kappa_hat());
+  js["theta_max"] = num(static_cast<double>(loop.theta_max()));
+  js["max_theta_hat"] = num(static_cast<double>(max_theta_hat));
+  js["max_rotor_rpm"] = num(static_cast<double>(loop.max_rotor_rpm()));
+  js["altitude_change_m"] = num(static_cast<double>(loop.altitude_change_m()));
+  js["altitude_loss_m"] = num(static_cast<double>(loop.altitude_loss_m()));
+  js["rms_tilt_estimate_deg"] = num(static_cast<double>(loop.estimate_metrics().rms_tilt_deg()));
+  js["control_steps"] = step < steps ? step + 1 : steps;
+  js["sim_speed_x_realtime"] = num(busy_s > 0.0 ? simulated_s / busy_s : std::numeric_limits<double>::quiet_NaN());
+  std::ofstream jf(json_path);
+  jf << js.dump(2) << "\n";
+  if (!jf) {
     std::fprintf(stderr, "quadftc-sim: cannot write '%s'\n", json_path.c_str());
     return 1;
   }
-  std::fprintf(js, "{\n  \"scenario\": \"%s\",\n  \"controller\": \"%s\",\n  \"preset\": \"%s\",\n",
-               rv.scenario.c_str(), rv.controller.c_str(), rv.preset.c_str());
-  if (!o.scenario_file.empty()) std::fprintf(js, "  \"scenario_file\": \"%s\",\n", o.scenario_file.c_str());
-  std::fprintf(js, "  \"mode\": \"%s\",\n  \"scalar\": \"%s\",\n  \"imu\": \"%s\",\n  \"magnetometer\": %s,\n",
-               rv.altitude ? "altitude" : "attitude", o.scalar.c_str(), rv.imu.c_str(), rv.use_mag ? "true" : "false");
-  std::fprintf(js, "  \"drag_per_s\": ");
-  json_number(js, static_cast<double>(cfg.drag_per_s));
-  std::fprintf(js, ",\n  \"seed\": %llu,\n  \"duration_s\": ", static_cast<unsigned long long>(o.seed));
-  json_number(js, simulated_s);
-  std::fprintf(js, ",\n  \"fault_time_s\": ");
-  json_number(js, static_cast<double>(m.fault_time_s()));
-  std::fprintf(js, ",\n  \"peak_tilt_deg_after_fault\": ");
-  json_number(js, static_cast<double>(m.peak_tilt_deg()));
-  std::fprintf(js, ",\n  \"rms_tilt_deg\": ");
-  json_number(js, static_cast<double>(m.rms_tilt_deg()));
-  std::fprintf(js, ",\n  \"max_abs_yaw_drift_deg\": ");
-  json_number(js, static_cast<double>(m.max_abs_yaw_drift_deg()));
-  std::fprintf(js, ",\n  \"recovery_time_s\": ");
-  json_number(js, m.recovered() ? static_cast<double>(m.recovery_time_s()) : std::numeric_limits<double>::quiet_NaN());
-  std::fprintf(js, ",\n  \"saturated_fraction\": ");
-  json_number(js, static_cast<double>(m.saturated_fraction()));
-  std::fprintf(js, ",\n  \"diverged\": %s,\n  \"theta_rho_hat\": ", m.diverged() ? "true" : "false");
-  json_vec4<S>(js, loop.theta_rho_hat());
-  std::fprintf(js, ",\n  \"theta_kappa_hat\": ");
-  json_vec4<S>(js, loop.theta_kappa_hat());
-  std::fprintf(js, ",\n  \"theta_max\": ");
-  json_number(js, static_cast<double>(loop.theta_max()));
-  std::fprintf(js, ",\n  \"max_theta_hat\": ");
-  json_number(js, static_cast<double>(max_theta_hat));
-  std::fprintf(js, ",\n  \"max_rotor_rpm\": ");
-  json_number(js, static_cast<double>(loop.max_rotor_rpm()));
-  std::fprintf(js, ",\n  \"altitude_change_m\": ");
-  json_number(js, static_cast<double>(loop.altitude_change_m()));
-  std::fprintf(js, ",\n  \"altitude_loss_m\": ");
-  json_number(js, static_cast<double>(loop.altitude_loss_m()));
-  std::fprintf(js, ",\n  \"rms_tilt_estimate_deg\": ");
-  json_number(js, static_cast<double>(loop.estimate_metrics().rms_tilt_deg()));
-  std::fprintf(js, ",\n  \"control_steps\": %ld", step < steps ? step + 1 : steps);
-  std::fprintf(js, ",\n  \"sim_speed_x_realtime\": ");
-  json_number(js, busy_s > 0.0 ? simulated_s / busy_s : std::numeric_limits<double>::quiet_NaN());
-  std::fprintf(js, "\n}\n");
-  std::fclose(js);
   std::printf("%s %s %s %s: peak tilt %.2f deg, rms %.3f deg, %s, %.0fx real time -> %s\n", rv.scenario.c_str(),
               rv.controller.c_str(), rv.preset.c_str(), rv.altitude ? "altitude" : "attitude",
               static_cast<double>(m.peak_tilt_deg()), static_cast<double>(m.rms_tilt_deg()),

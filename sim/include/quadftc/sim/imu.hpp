@@ -64,16 +64,16 @@ template <typename Scalar>
 [[nodiscard]] inline ImuParams<Scalar> mpu9250_imu() noexcept {
   const Scalar d2r = Constants<Scalar>::deg_to_rad();
   const Scalar g = Constants<Scalar>::standard_gravity();
-  return ImuParams<Scalar>{
-      Scalar(0.01) * d2r,
-      Scalar(300e-6) * g,
-      Scalar(0.6),
-      Vec3<Scalar>(Scalar(5), Scalar(-5), Scalar(5)) * d2r,
-      Vec3<Scalar>(Scalar(2e-3), Scalar(-1.5e-3), Scalar(3e-3)) * g,
-      Vec3<Scalar>::Zero(),
-      example_mag_field_ned<Scalar>(),
-      Scalar(2000) * d2r,  // FS_SEL = 3, the widest range
-  };
+  ImuParams<Scalar> p{};
+  p.gyro_noise_density = Scalar(0.01) * d2r;
+  p.accel_noise_density = Scalar(300e-6) * g;
+  p.mag_noise_std = Scalar(0.6);
+  p.gyro_bias = Vec3<Scalar>(Scalar(5), Scalar(-5), Scalar(5)) * d2r;
+  p.accel_bias = Vec3<Scalar>(Scalar(2e-3), Scalar(-1.5e-3), Scalar(3e-3)) * g;
+  p.mag_bias = Vec3<Scalar>::Zero();
+  p.mag_field_ned = example_mag_field_ned<Scalar>();
+  p.gyro_range_rad_s = Scalar(2000) * d2r;  // FS_SEL = 3, the widest range
+  return p;
 }
 
 /// As mpu9250_imu() but with the data sheet's zero-g tolerances on the accelerometer
@@ -90,8 +90,16 @@ template <typename Scalar>
 /// Noise-free, bias-free sensors (for tests and ideal-sensor runs).
 template <typename Scalar>
 [[nodiscard]] inline ImuParams<Scalar> ideal_imu() noexcept {
-  return ImuParams<Scalar>{Scalar(0), Scalar(0), Scalar(0), Vec3<Scalar>::Zero(), Vec3<Scalar>::Zero(),
-                           Vec3<Scalar>::Zero(), example_mag_field_ned<Scalar>(), Scalar(0)};
+  ImuParams<Scalar> p{};
+  p.gyro_noise_density = Scalar(0);
+  p.accel_noise_density = Scalar(0);
+  p.mag_noise_std = Scalar(0);
+  p.gyro_bias = Vec3<Scalar>::Zero();
+  p.accel_bias = Vec3<Scalar>::Zero();
+  p.mag_bias = Vec3<Scalar>::Zero();
+  p.mag_field_ned = example_mag_field_ned<Scalar>();
+  p.gyro_range_rad_s = Scalar(0);  // no clipping
+  return p;
 }
 
 /// Seeded IMU. Invariant: the same seed and the same inputs give the same samples.

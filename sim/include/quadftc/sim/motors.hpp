@@ -30,7 +30,12 @@ struct MotorParams {
 /// Gazebo's default lags with the given speed range.
 template <typename Scalar>
 [[nodiscard]] constexpr MotorParams<Scalar> gazebo_motor_lag(Scalar speed_min, Scalar speed_max) noexcept {
-  return MotorParams<Scalar>{Scalar(0.0125), Scalar(0.025), speed_min, speed_max};
+  MotorParams<Scalar> p{};
+  p.time_constant_up_s = Scalar(0.0125);
+  p.time_constant_down_s = Scalar(0.025);
+  p.speed_min = speed_min;
+  p.speed_max = speed_max;
+  return p;
 }
 
 /// N rotors with first-order lag.
