@@ -25,7 +25,7 @@
 
 namespace quadftc::sim {
 
-/// Thresholds of the metrics (issue #4's definitions by default).
+/// Thresholds of the metrics (docs/reproduction.md, Metrics, by default).
 template <typename Scalar>
 struct MetricsParams {
   Scalar rms_delay_s = Scalar(2);

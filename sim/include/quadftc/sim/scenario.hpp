@@ -1,6 +1,6 @@
 #pragma once
 /// @file sim/scenario.hpp
-/// @brief The named fault scenarios of issue #4 (the paper's Experiments 1 and 2 and the
+/// @brief The named fault scenarios (the paper's Experiments 1 and 2 and the
 /// cases it lists as future work), as plain data shared by the CLI and the M7 firmware.
 ///
 /// Conventions: times in seconds from the start of the run; faults as in faults.hpp
@@ -9,7 +9,7 @@
 /// Every scenario starts in hover, level unless stated, with the rotors at hover speed.
 /// The paper's experiments "reduce the rotation speed to 80 %" but set alpha = beta = 0.8
 /// (Section 6.2); exp1/exp2 follow the equations, speed-loss is the k^2 reading
-/// (docs/theory.md). A scenario may also carry a setpoint schedule (an attitude manoeuvre,
+/// (eq. 12; docs/simulation.md). A scenario may also carry a setpoint schedule (an attitude manoeuvre,
 /// an altitude change): piecewise linear in ZYX Euler angles and p_z between knots sorted by
 /// time, the level hover setpoint (q_d = 1, p_zd = 0) before the first knot, the last knot's
 /// value after the last; two knots at the same time make a step.
