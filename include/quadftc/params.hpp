@@ -66,4 +66,29 @@ struct PwmParams {
   Scalar timer_clock_hz;    ///< clock of the PWM timer counter, for compare ticks
 };
 
+/// Gains and models of the INDI attitude controller (indi.hpp, docs/theory.md "INDI").
+/// Outer loop per body axis i: nu_i = -omega_n_i^2 e_i - 2 zeta_i omega_n_i omega_i,
+/// e = 2 r_e [rad]; inner loop: the increment of Smeur, Chu & de Croon (JGCD 2016).
+template <typename Scalar>
+struct IndiGains {
+  std::array<Scalar, 3> bandwidth_rad_s;  ///< omega_n of the attitude loop per axis [rad/s]
+  std::array<Scalar, 3> damping;          ///< zeta of the attitude loop per axis [-]
+  Scalar filter_cutoff_hz;                ///< natural frequency of the second-order low-pass [Hz]
+  Scalar filter_damping;                  ///< its damping ratio (0.7071: Butterworth)
+  Scalar motor_time_constant_s;           ///< first-order rotor-speed model of the actuators [s]
+  Scalar rotor_inertia_kgm2;              ///< J_r of one rotor + propeller; 0 turns the yaw term off
+  Scalar speed_unit_rad_s;                ///< one unit of rotor speed in rad/s (rpm: 2 pi / 60)
+};
+
+/// Effectiveness adaptation of adaptive INDI (indi.hpp): normalised least-mean-squares on
+/// the filtered increments, theta as in AdaptiveFtc (rho_s* = (1 - theta_rho_s) rho).
+/// A rate of 0 turns that estimate off.
+template <typename Scalar>
+struct IndiAdaptation {
+  Scalar rate_rho;             ///< NLMS step of theta_rho per sample, in [0, 1)
+  Scalar rate_kappa;           ///< NLMS step of theta_kappa per sample, in [0, 1)
+  Scalar min_excitation_nm;    ///< torque increment below which an update is scaled down [N m]
+  Scalar theta_max;            ///< upper bound of theta, in [0, 1)
+};
+
 }  // namespace quadftc

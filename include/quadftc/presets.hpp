@@ -96,4 +96,31 @@ template <typename Scalar>
   };
 }
 
+// ---------------------------------------------------------------------------------------
+// INDI (indi.hpp; docs/theory.md, "INDI")
+// ---------------------------------------------------------------------------------------
+
+/// INDI gains for the paper's testbed: the attitude bandwidth of tuned_gains (roll/pitch
+/// omega_n = 16 rad/s, zeta = 0.98; yaw 3.6 rad/s, 0.83) so the comparison is like for like;
+/// 20 Hz Butterworth filter; a 20 ms rotor model (between the simulated 12.5 ms spin-up and
+/// 25 ms spin-down); rotor inertia off (the simulated plant has none); speeds in rpm.
+template <typename Scalar>
+[[nodiscard]] constexpr IndiGains<Scalar> tuned_indi() noexcept {
+  return IndiGains<Scalar>{
+      {Scalar(16), Scalar(16), Scalar(3.6)},      // bandwidth_rad_s
+      {Scalar(0.98), Scalar(0.98), Scalar(0.83)},  // damping
+      Scalar(20),                                  // filter_cutoff_hz
+      Scalar(0.70710678118654752),                 // filter_damping (Butterworth)
+      Scalar(0.02),                                // motor_time_constant_s
+      Scalar(0),                                   // rotor_inertia_kgm2 (off)
+      Scalar(0.10471975511965976),                 // speed_unit_rad_s: 1 rpm = 2 pi / 60 rad/s
+  };
+}
+
+/// Adaptive INDI's effectiveness estimate for tuned_indi (docs/theory.md, "Adaptive INDI").
+template <typename Scalar>
+[[nodiscard]] constexpr IndiAdaptation<Scalar> tuned_indi_adaptation() noexcept {
+  return IndiAdaptation<Scalar>{Scalar(0.02), Scalar(0.02), Scalar(2e-5), Scalar(0.9)};
+}
+
 }  // namespace quadftc::presets
