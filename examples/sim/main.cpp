@@ -1,10 +1,12 @@
 // quadftc-sim: run one closed-loop scenario and write its time series and metrics.
 //
-//   quadftc-sim --scenario NAME --controller adaptive|nominal|pid --preset paper|tuned
+//   quadftc-sim --scenario NAME --controller adaptive|nominal|pid|indi|indi-adaptive --preset paper|tuned
 //               --out DIR [--seed N] [--duration S] [--fault-time S] [--altitude]
 //               [--no-mag] [--imu mpu9250|uncalibrated|ideal] [--scalar float|double]
 //               [--log-every N] [--substeps N] [--drag K]
 //               [--sigma-rho S] [--sigma-kappa S]   (adaptation gains, all rotors)
+//               [--fault-rotor N --fault-factor A]  (replace the faults: rotor N at alpha = beta = A)
+//               [--motor-tau S] [--gyro-noise-scale X]  (plant rotor lag, gyro noise density factor)
 //   quadftc-sim --list
 //
 // Writes DIR/timeseries.csv and DIR/metrics.json. Everything that simulates lives in
@@ -42,6 +44,10 @@ struct Options {
   double drag_per_s = -1.0;
   double sigma_rho = -1.0;    // < 0: the preset's adaptation gains
   double sigma_kappa = -1.0;
+  long fault_rotor = 0;        // 1..4: replace the scenario's faults by one step fault
+  double fault_factor = -1.0;  // its alpha = beta
+  double motor_tau_s = -1.0;   // > 0: both rotor lags of the plant
+  double gyro_noise_scale = 1.0;
   bool altitude = false;
   bool use_mag = true;
   long log_every = 5;
@@ -50,11 +56,13 @@ struct Options {
 
 void usage(std::FILE* f) {
   std::fprintf(f,
-               "usage: quadftc-sim --scenario NAME --controller adaptive|nominal|pid --preset paper|tuned\n"
+               "usage: quadftc-sim --scenario NAME --controller adaptive|nominal|pid|indi|indi-adaptive\n"
+               "                   --preset paper|tuned\n"
                "                   --out DIR [--seed N] [--duration S] [--fault-time S] [--altitude]\n"
                "                   [--no-mag] [--imu mpu9250|uncalibrated|ideal] [--scalar float|double]\n"
                "                   [--log-every N] [--substeps N] [--drag K_PER_S]\n"
                "                   [--sigma-rho S] [--sigma-kappa S]\n"
+               "                   [--fault-rotor N --fault-factor A] [--motor-tau S] [--gyro-noise-scale X]\n"
                "       quadftc-sim --list\n");
 }
 
@@ -150,6 +158,20 @@ int parse(int argc, char** argv, Options& o) {
         std::fprintf(stderr, "quadftc-sim: %s needs a non-negative number\n", a.c_str());
         return 1;
       }
+    } else if (a == "--fault-rotor") {
+      if (!parse_long(value("--fault-rotor"), o.fault_rotor) || o.fault_rotor < 1 || o.fault_rotor > 4) {
+        std::fprintf(stderr, "quadftc-sim: --fault-rotor needs a rotor number 1..4\n");
+        return 1;
+      }
+    } else if (a == "--fault-factor" || a == "--motor-tau" || a == "--gyro-noise-scale") {
+      double v = 0.0;
+      const double hi = a == "--fault-factor" ? 1.0 : a == "--motor-tau" ? 1.0 : 100.0;
+      if (!parse_double(value(a.c_str()), v) || v < 0.0 || v > hi || (a != "--fault-factor" && v <= 0.0)) {
+        std::fprintf(stderr, "quadftc-sim: %s needs a number in %s\n", a.c_str(),
+                     a == "--fault-factor" ? "[0, 1]" : a == "--motor-tau" ? "(0, 1] s" : "(0, 100]");
+        return 1;
+      }
+      (a == "--fault-factor" ? o.fault_factor : a == "--motor-tau" ? o.motor_tau_s : o.gyro_noise_scale) = v;
     } else if (a == "--drag") {
       if (!parse_double(value("--drag"), o.drag_per_s) || o.drag_per_s < 0.0 || o.drag_per_s > 10.0) {
         std::fprintf(stderr, "quadftc-sim: --drag needs a number in [0, 10] (1/s)\n");
@@ -176,9 +198,14 @@ int parse(int argc, char** argv, Options& o) {
     std::fprintf(stderr, " (got '%s')\n", o.scenario.c_str());
     return 1;
   }
-  if (o.controller != "adaptive" && o.controller != "nominal" && o.controller != "pid") {
-    std::fprintf(stderr, "quadftc-sim: --controller must be adaptive, nominal or pid (got '%s')\n",
+  if (o.controller != "adaptive" && o.controller != "nominal" && o.controller != "pid" && o.controller != "indi" &&
+      o.controller != "indi-adaptive") {
+    std::fprintf(stderr, "quadftc-sim: --controller must be adaptive, nominal, pid, indi or indi-adaptive (got '%s')\n",
                  o.controller.c_str());
+    return 1;
+  }
+  if ((o.fault_rotor > 0) != (o.fault_factor >= 0.0)) {
+    std::fprintf(stderr, "quadftc-sim: --fault-rotor and --fault-factor go together\n");
     return 1;
   }
   if (o.preset != "paper" && o.preset != "tuned") {
@@ -277,6 +304,14 @@ int run(const Options& o, Controller controller) {
   cfg.altitude_loop = o.altitude;
   cfg.substeps = static_cast<int>(o.substeps);
   if (o.drag_per_s >= 0.0) cfg.drag_per_s = static_cast<S>(o.drag_per_s);
+  if (o.fault_rotor > 0) {
+    cfg.scenario.faults = sim::FaultSchedule<S, 4>{};
+    cfg.scenario.faults.rotor[static_cast<std::size_t>(o.fault_rotor - 1)] =
+        sim::step_fault<S>(t_af, static_cast<S>(o.fault_factor), static_cast<S>(o.fault_factor));
+    cfg.scenario.fault_time_s = t_af;
+  }
+  if (o.motor_tau_s > 0.0) cfg.motor_time_constant_s = static_cast<S>(o.motor_tau_s);
+  cfg.imu.gyro_noise_density *= static_cast<S>(o.gyro_noise_scale);
 
   if (!make_dirs(o.out)) {
     std::fprintf(stderr, "quadftc-sim: cannot create output directory '%s'\n", o.out.c_str());
@@ -319,6 +354,12 @@ int run(const Options& o, Controller controller) {
                o.altitude ? "altitude" : "attitude", o.scalar.c_str(), o.imu.c_str(), o.use_mag ? "true" : "false");
   std::fprintf(js, "  \"drag_per_s\": ");
   json_number(js, static_cast<double>(cfg.drag_per_s));
+  std::fprintf(js, ",\n  \"fault_rotor\": %ld,\n  \"fault_factor\": ", o.fault_rotor);
+  json_number(js, o.fault_rotor > 0 ? o.fault_factor : std::numeric_limits<double>::quiet_NaN());
+  std::fprintf(js, ",\n  \"motor_time_constant_s\": ");
+  json_number(js, static_cast<double>(cfg.motor_time_constant_s));
+  std::fprintf(js, ",\n  \"gyro_noise_scale\": ");
+  json_number(js, o.gyro_noise_scale);
   std::fprintf(js, ",\n  \"seed\": %llu,\n  \"duration_s\": ", static_cast<unsigned long long>(o.seed));
   json_number(js, simulated_s);
   std::fprintf(js, ",\n  \"fault_time_s\": ");
@@ -372,7 +413,10 @@ int dispatch(const Options& o) {
     return run<S>(o, quadftc::sim::make_adaptive<S>(paper, altitude, adaptation));
   }
   if (o.controller == "nominal") return run<S>(o, quadftc::sim::make_nominal<S>(paper, altitude));
-  return run<S>(o, quadftc::sim::make_pid<S>(altitude));  // parse() admits only the three names
+  if (o.controller == "indi" || o.controller == "indi-adaptive") {
+    return run<S>(o, quadftc::sim::make_indi<S>(altitude, o.controller == "indi-adaptive"));
+  }
+  return run<S>(o, quadftc::sim::make_pid<S>(altitude));  // parse() admits only the five names
 }
 
 }  // namespace

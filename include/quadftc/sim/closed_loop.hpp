@@ -54,7 +54,19 @@ struct SimConfig {
   bool altitude_loop;               ///< close the altitude loop (ControlMode::altitude_attitude)
   Scalar drag_per_s;                ///< horizontal linear drag of the plant [1/s] (rigid_body.hpp)
   int alignment_samples;            ///< IMU samples averaged at rest to initialise the filter
+  Scalar motor_time_constant_s;     ///< > 0: both rotor lags (up and down) set to this [s]; 0: Gazebo's
 };
+
+/// The plant's parameters for a configuration (motor lag overridden when set).
+template <typename Scalar>
+[[nodiscard]] inline PlantParams<Scalar, 4> plant_params_for(const SimConfig<Scalar>& config) noexcept {
+  PlantParams<Scalar, 4> p = plant_params<Scalar>(config.vehicle, config.mixer, config.substeps, config.drag_per_s);
+  if (config.motor_time_constant_s > Scalar(0)) {
+    p.motors.time_constant_up_s = config.motor_time_constant_s;
+    p.motors.time_constant_down_s = config.motor_time_constant_s;
+  }
+  return p;
+}
 
 /// The paper's testbed ("+" frame, Table 1), MPU-9250 IMU, 1 kHz, 4 RK4 substeps.
 /// Filter gain by Madgwick's rule beta = sqrt(3/4) x (gyro error per axis), with the gyro
@@ -74,7 +86,7 @@ template <typename Scalar>
   filter.beta = beta_from_gyro_error(imu.gyro_noise_density / std::sqrt(control_dt_s));
   return SimConfig<Scalar>{scenario,  v,          plus_mixer<Scalar>(v), imu,
                            filter,    AxisPriority::roll_pitch_thrust_yaw, seed, control_dt_s,
-                           4,         true,       false, Scalar(0.3), 500};
+                           4,         true,       false, Scalar(0.3), 500, Scalar(0)};
 }
 
 /// What one control step did (what the CLI logs).
@@ -114,8 +126,7 @@ class ClosedLoop {
  public:
   ClosedLoop(const SimConfig<Scalar>& config, const Controller& controller) noexcept
       : config_(config),
-        plant_(plant_params<Scalar>(config.vehicle, config.mixer, config.substeps, config.drag_per_s),
-               config.scenario.faults),
+        plant_(plant_params_for<Scalar>(config), config.scenario.faults),
         imu_(config.imu, config.seed),
         loop_(controller, allocator_params<Scalar>(config.vehicle, config.priority),
               RotorOutput<Scalar>(presets::paper_pwm<Scalar>(), config.vehicle), config.filter,

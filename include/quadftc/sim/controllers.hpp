@@ -8,6 +8,7 @@
 
 #include "quadftc/adaptive_ftc.hpp"
 #include "quadftc/backstepping.hpp"
+#include "quadftc/indi.hpp"
 #include "quadftc/mixer.hpp"
 #include "quadftc/pid.hpp"
 #include "quadftc/presets.hpp"
@@ -68,6 +69,22 @@ template <typename Scalar>
 template <typename Scalar>
 [[nodiscard]] inline Scalar controller_theta_max(const PidAttitude<Scalar>&) noexcept {
   return Scalar(0);
+}
+
+/// INDI (indi.hpp) with presets::tuned_indi, G from the healthy mixer; `adaptive`: the G
+/// estimate of adaptive INDI (presets::tuned_indi_adaptation). U from the tuned
+/// backstepping altitude gains, as the other laws.
+template <typename Scalar>
+[[nodiscard]] inline IndiAttitude<Scalar> make_indi(bool altitude, bool adaptive) noexcept {
+  const VehicleParams<Scalar> v = presets::paper_testbed<Scalar>();
+  return IndiAttitude<Scalar>(v, presets::tuned_indi<Scalar>(), plus_mixer<Scalar>(v), law_options<Scalar>(altitude),
+                              presets::tuned_gains<Scalar>(),
+                              adaptive ? presets::tuned_indi_adaptation<Scalar>() : indi_no_adaptation<Scalar>());
+}
+
+template <typename Scalar>
+[[nodiscard]] inline Scalar controller_theta_max(const IndiAttitude<Scalar>& c) noexcept {
+  return c.theta_max();
 }
 
 }  // namespace quadftc::sim
