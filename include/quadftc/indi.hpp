@@ -40,7 +40,7 @@ namespace quadftc {
 /// Adaptation off: both rates 0 (plain INDI).
 template <typename Scalar>
 [[nodiscard]] constexpr IndiAdaptation<Scalar> indi_no_adaptation() noexcept {
-  return IndiAdaptation<Scalar>{Scalar(0), Scalar(0), Scalar(1e-5), Scalar(0.9)};
+  return IndiAdaptation<Scalar>{Scalar(0), Scalar(0), Scalar(3e5), Scalar(0.9)};
 }
 
 /// Second-order low-pass with its derivative state, N channels, backward Euler.
@@ -114,7 +114,8 @@ class IndiAttitude {
     speed_unit_rad_s_ = detail::positive_or(gains.speed_unit_rad_s, safe.speed_unit_rad_s, status_);
     rate_rho_ = adaptation_rate_or(adaptation.rate_rho);
     rate_kappa_ = adaptation_rate_or(adaptation.rate_kappa);
-    min_excitation_nm_ = detail::positive_or(adaptation.min_excitation_nm, Scalar(1e-5), status_);
+    min_excitation_omega_sq_ =
+        detail::positive_or(adaptation.min_excitation_omega_sq, presets::tuned_indi_adaptation<Scalar>().min_excitation_omega_sq, status_);
     theta_max_ = adaptation.theta_max;
     if (!(theta_max_ >= Scalar(0) && theta_max_ < Scalar(1))) {
       theta_max_ = Scalar(0.9);
@@ -328,24 +329,28 @@ class IndiAttitude {
     const Vec4S du = actuator_.value - actuator_prev_;
     const Vec3<Scalar> dtau = law_.inertia_kgm2().cwiseProduct(gyro_.derivative - gyro_derivative_prev_);
     if (!all_finite(du) || !all_finite(dtau)) return Status::adaptation_frozen;
-    const Scalar floor = min_excitation_nm_ * min_excitation_nm_;
+    // Floor of the normalisation per axis: the torque of a min_excitation increment.
+    const Scalar floor_rp = square(min_excitation_omega_sq_ * mixer_.template middleRows<2>(1).cwiseAbs().maxCoeff());
+    const Scalar floor_yaw = square(min_excitation_omega_sq_ * mixer_.row(3).cwiseAbs().maxCoeff());
     const Vec4S ones = Vec4S::Ones();
     Status st = Status::ok;
     if (rate_rho_ > Scalar(0)) {
       const Eigen::Matrix<Scalar, 2, 4> phi = mixer_.template middleRows<2>(1) * du.asDiagonal();
       const Eigen::Matrix<Scalar, 2, 1> r = phi * (ones - theta_rho_) - dtau.template head<2>();
-      const Vec4S step = (rate_rho_ / (floor + phi.squaredNorm())) * (phi.transpose() * r);
+      const Vec4S step = (rate_rho_ / (floor_rp + phi.squaredNorm())) * (phi.transpose() * r);
       st |= project(theta_rho_, step);
     }
     if (rate_kappa_ > Scalar(0)) {
       const Vec4S phi = mixer_.row(3).transpose().cwiseProduct(du);
       const Scalar r = phi.dot(ones - theta_kappa_) - dtau(2);
-      const Vec4S step = (rate_kappa_ * r / (floor + phi.squaredNorm())) * phi;
+      const Vec4S step = (rate_kappa_ * r / (floor_yaw + phi.squaredNorm())) * phi;
       st |= project(theta_kappa_, step);
     }
     rebuild_effectiveness();
     return st;
   }
+
+  [[nodiscard]] static Scalar square(Scalar x) noexcept { return x * x; }
 
   [[nodiscard]] Status project(Vec4S& theta, const Vec4S& step) const noexcept {
     Status st = Status::ok;
@@ -385,7 +390,7 @@ class IndiAttitude {
   Scalar speed_unit_rad_s_{};
   Scalar rate_rho_{};
   Scalar rate_kappa_{};
-  Scalar min_excitation_nm_{};
+  Scalar min_excitation_omega_sq_{};
   Scalar theta_max_{};
   Scalar dt_s_ = Scalar(1e-3);
   Scalar gain_dt_s_ = Scalar(-1);

@@ -87,7 +87,7 @@ template <typename Scalar>
 struct IndiAdaptation {
   Scalar rate_rho;             ///< NLMS step of theta_rho per sample, in [0, 1)
   Scalar rate_kappa;           ///< NLMS step of theta_kappa per sample, in [0, 1)
-  Scalar min_excitation_nm;    ///< torque increment below which an update is scaled down [N m]
+  Scalar min_excitation_omega_sq;  ///< squared-speed increment below which an update is scaled down
   Scalar theta_max;            ///< upper bound of theta, in [0, 1)
 };
 

@@ -117,10 +117,11 @@ template <typename Scalar>
   };
 }
 
-/// Adaptive INDI's effectiveness estimate for tuned_indi (docs/theory.md, "Adaptive INDI").
+/// Adaptive INDI's effectiveness estimate for tuned_indi (docs/theory.md, "Adaptive INDI"):
+/// NLMS step 0.02 per sample, increments below 3e5 rpm^2 per step damped, Theta = [0, 0.9].
 template <typename Scalar>
 [[nodiscard]] constexpr IndiAdaptation<Scalar> tuned_indi_adaptation() noexcept {
-  return IndiAdaptation<Scalar>{Scalar(0.02), Scalar(0.02), Scalar(2e-5), Scalar(0.9)};
+  return IndiAdaptation<Scalar>{Scalar(0.02), Scalar(0.02), Scalar(3e5), Scalar(0.9)};
 }
 
 }  // namespace quadftc::presets
