@@ -8,6 +8,7 @@
 #include "quadftc/allocation.hpp"
 #include "quadftc/attitude_loop.hpp"
 #include "quadftc/backstepping.hpp"
+#include "quadftc/indi.hpp"
 #include "quadftc/madgwick.hpp"
 #include "quadftc/mixer.hpp"
 #include "quadftc/presets.hpp"
@@ -210,6 +211,25 @@ QK_DEFINE(full_step) {
                             r.compare_ticks[3]);
 }
 
+// INDI (indi.hpp): compute (backstepping thrust / error quaternion, both filter steps,
+// outer PD, increment) + adapt (rotor model) with the tuned preset, attitude mode ...
+quadftc::IndiAttitude<float> indi(vehicle, quadftc::presets::tuned_indi<float>(), mixer);
+QK_DEFINE(indi_step) {
+  const quadftc::VehicleState<float> state{samples.q[i], samples.hover_gyro[i], 0.0f, 0.0f};
+  const quadftc::LawOutput<float> out = indi.compute(state, quadftc::Setpoint<float>{Quat<float>::Identity(), 0.0f});
+  sink = static_cast<float>(quadftc::bits(indi.adapt(out, samples.allocation[i], 0.001f)));
+  consume(out.wrench);
+}
+
+// ... and the two filter steps alone (3 gyro + 4 actuator channels), to subtract.
+quadftc::SecondOrderLowPass<float, 3> indi_gyro_filter;
+quadftc::SecondOrderLowPass<float, 4> indi_actuator_filter;
+QK_DEFINE(indi_filters) {
+  indi_gyro_filter.step(samples.hover_gyro[i], 125.66371f, 0.70710678f, 0.001f);
+  indi_actuator_filter.step(samples.allocation[i].omega_sq, 125.66371f, 0.70710678f, 0.001f);
+  sink = indi_gyro_filter.derivative.sum() + indi_actuator_filter.value.sum();
+}
+
 StateSizes full_step_state_bytes() noexcept {
   return StateSizes{sizeof(FullStep), sizeof(full.filter()), sizeof(full.controller()), sizeof(full.allocator()),
                     sizeof(full.rotor_output())};
@@ -222,6 +242,7 @@ const Kernel kernel_table[] = {
     QK_ENTRY(quaternion_rate), QK_ENTRY(error_quaternion), QK_ENTRY(integrate_body_rate),
     QK_ENTRY(allocation),            QK_ENTRY(allocation_generic), QK_ENTRY(allocation_saturating),
     QK_ENTRY(adaptation),            QK_ENTRY(rotor_output),         QK_ENTRY(full_step),
+    QK_ENTRY(indi_step),             QK_ENTRY(indi_filters),
 };
 }  // namespace
 

@@ -7,6 +7,7 @@
 #include "quadftc/attitude_loop.hpp"
 #include "quadftc/backstepping.hpp"
 #include "quadftc/gyro_clip.hpp"
+#include "quadftc/indi.hpp"
 #include "quadftc/madgwick.hpp"
 #include "quadftc/mixer.hpp"
 #include "quadftc/params.hpp"
