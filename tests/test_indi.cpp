@@ -7,6 +7,7 @@
 
 #include "quadftc/indi.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <limits>
@@ -215,6 +216,24 @@ TYPED_TEST(IndiTest, ConvergesWithEffectivenessOffByAFactor) {
     EXPECT_TRUE(loop.metrics().recovered()) << "scale " << scale;
     EXPECT_LT(loop.last_tilt_deg(), S(0.5)) << "scale " << scale;
   }
+}
+
+// Beyond the Routh bound of docs/theory.md section 9 (k < 7.1 for the preset) the increment
+// loop is unstable: with G_tau,hat = 0.1 G (k = 10) the rotors chatter between their limits
+// (saturated in most steps), while at k = 5 (inside the bound) they rarely saturate.
+TYPED_TEST(IndiTest, IncrementLoopOscillatesBeyondRouthBound) {
+  using S = TypeParam;
+  const auto saturated_share = [this](S scale) {
+    IndiAttitude<S> c = tuned<S>(this->vehicle, this->M);
+    Mat4<S> g = this->M;
+    g.template bottomRows<3>() *= scale;
+    EXPECT_EQ(c.set_effectiveness(g), Status::ok);
+    auto loop = make_loop<S>(quadftc::sim::ScenarioId::no_fault_tilt20, std::numeric_limits<S>::infinity(), S(4), c);
+    loop.run_until(S(4));
+    return loop.metrics().saturated_fraction();
+  };
+  EXPECT_LT(saturated_share(S(0.2)), S(0.3));
+  EXPECT_GT(saturated_share(S(0.1)), S(0.9));
 }
 
 // Plain INDI (healthy G, no estimator) after the paper's Experiment 1 fault (rotor 1 at
