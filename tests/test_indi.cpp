@@ -1,5 +1,5 @@
 // Tests of indi.hpp: the increment against numbers computed by hand from the equations of
-// docs/theory.md "INDI" (first step, second step with the rotor model and both filters, the
+// docs/theory.md section 9 (first step, second step with the rotor model and both filters, the
 // rotor-inertia yaw term), the second-order filter's derivative state against the analytic
 // steady-state derivative of a sinusoid, closed-loop convergence from a 20 deg tilt and after
 // a rotor fault in the simulated testbed, convergence with the torque rows of G off by 0.5x

@@ -3,9 +3,9 @@
 /// @brief Incremental nonlinear dynamic inversion (INDI) attitude controller of Smeur, Chu &
 /// de Croon (JGCD 2016), with synchronised second-order filtering of the gyro and of the
 /// actuator state, the rotor-inertia yaw term as an option, and an optional effectiveness
-/// adaptation (adaptive INDI). Derivation and assumptions: docs/theory.md, "INDI".
+/// adaptation (adaptive INDI). Derivation and assumptions: docs/theory.md section 9.
 ///
-/// Conventions (DESIGN.md §2):
+/// Conventions (docs/conventions.md):
 /// - Frames, quaternion, setpoints, hemisphere handling and thrust exactly as the
 ///   backstepping law (backstepping.hpp): the law is run for U, q_e, g2 and the error
 ///   signals, and its torque is replaced by the INDI torque.
@@ -17,7 +17,7 @@
 ///   first-order rotor-speed model driven by the applied squared speeds, or measured speeds
 ///   when given). G_tau = rows 1..3 of the effectiveness G used to allocate.
 /// - Rotor inertia (J_r > 0): the yaw increment also balances the rotor reaction torque
-///   J_r sum_s sigma_s Omega_dot_s (docs/theory.md, "Rotor inertia").
+///   J_r sum_s sigma_s Omega_dot_s (docs/theory.md section 9, "Rotor inertia").
 /// - Low-pass: y'' = w_f^2 (u - y) - 2 zeta_f w_f y', discretised with backward Euler
 ///   (unconditionally stable for any dt).
 /// - Timing: compute() advances both filters by the dt of the last adapt() (the first call
@@ -114,8 +114,8 @@ class IndiAttitude {
     speed_unit_rad_s_ = detail::positive_or(gains.speed_unit_rad_s, safe.speed_unit_rad_s, status_);
     rate_rho_ = adaptation_rate_or(adaptation.rate_rho);
     rate_kappa_ = adaptation_rate_or(adaptation.rate_kappa);
-    min_excitation_omega_sq_ =
-        detail::positive_or(adaptation.min_excitation_omega_sq, presets::tuned_indi_adaptation<Scalar>().min_excitation_omega_sq, status_);
+    min_excitation_omega_sq_ = detail::positive_or(
+        adaptation.min_excitation_omega_sq, presets::tuned_indi_adaptation<Scalar>().min_excitation_omega_sq, status_);
     theta_max_ = adaptation.theta_max;
     if (!(theta_max_ >= Scalar(0) && theta_max_ < Scalar(1))) {
       theta_max_ = Scalar(0.9);
@@ -303,8 +303,8 @@ class IndiAttitude {
     actuator_.step(u, filter_w_rad_s_, filter_zeta_, dt_s_);
   }
 
-  // Yaw torque with the rotor reaction torque J_r sum sigma_s Omega_dot_s (docs/theory.md,
-  // "Rotor inertia"): (1 + gamma) G_yaw dOmega_bar = J_z (nu_z - omega_dot_f,z) + tau_r,f with
+  // Yaw torque with the rotor reaction torque J_r sum sigma_s Omega_dot_s (docs/theory.md section 9,
+  // "Rotor inertia (yaw)"): (1 + gamma) G_yaw dOmega_bar = J_z (nu_z - omega_dot_f,z) + tau_r,f with
   // gamma = J_r c / (2 Omega tau_m kappa), Omega and kappa the rotor means.
   [[nodiscard]] Scalar yaw_with_rotor_inertia(Scalar increment_z) const noexcept {
     Scalar rate_sum = Scalar(0);
@@ -324,13 +324,14 @@ class IndiAttitude {
   }
 
   // Normalised LMS on the one-step increments of the synchronised filter outputs:
-  // J d(omega_dot_f) ~ G_tau(theta) d(Omega_bar_f) (docs/theory.md, "Adaptive INDI").
+  // J d(omega_dot_f) ~ G_tau(theta) d(Omega_bar_f) (docs/theory.md section 9, "Adaptive INDI").
   [[nodiscard]] Status update_estimates() noexcept {
     const Vec4S du = actuator_.value - actuator_prev_;
     const Vec3<Scalar> dtau = law_.inertia_kgm2().cwiseProduct(gyro_.derivative - gyro_derivative_prev_);
     if (!all_finite(du) || !all_finite(dtau)) return Status::adaptation_frozen;
     // Floor of the normalisation per axis: the torque of a min_excitation increment.
-    const Scalar floor_rp = square(min_excitation_omega_sq_ * mixer_.template middleRows<2>(1).cwiseAbs().maxCoeff());
+    const Scalar floor_rp =
+        square(min_excitation_omega_sq_ * mixer_.template middleRows<2>(1).cwiseAbs().maxCoeff());
     const Scalar floor_yaw = square(min_excitation_omega_sq_ * mixer_.row(3).cwiseAbs().maxCoeff());
     const Vec4S ones = Vec4S::Ones();
     Status st = Status::ok;

@@ -66,7 +66,7 @@ struct PwmParams {
   Scalar timer_clock_hz;    ///< clock of the PWM timer counter, for compare ticks
 };
 
-/// Gains and models of the INDI attitude controller (indi.hpp, docs/theory.md "INDI").
+/// Gains and models of the INDI attitude controller (indi.hpp, docs/theory.md section 9).
 /// Outer loop per body axis i: nu_i = -omega_n_i^2 e_i - 2 zeta_i omega_n_i omega_i,
 /// e = 2 r_e [rad]; inner loop: the increment of Smeur, Chu & de Croon (JGCD 2016).
 template <typename Scalar>

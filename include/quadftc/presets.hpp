@@ -97,7 +97,7 @@ template <typename Scalar>
 }
 
 // ---------------------------------------------------------------------------------------
-// INDI (indi.hpp; docs/theory.md, "INDI")
+// INDI (indi.hpp; docs/theory.md section 9)
 // ---------------------------------------------------------------------------------------
 
 /// INDI gains for the paper's testbed: the attitude bandwidth of tuned_gains (roll/pitch
@@ -117,7 +117,7 @@ template <typename Scalar>
   };
 }
 
-/// Adaptive INDI's effectiveness estimate for tuned_indi (docs/theory.md, "Adaptive INDI"):
+/// Adaptive INDI's effectiveness estimate for tuned_indi (docs/theory.md section 9, "Adaptive INDI"):
 /// NLMS step 0.02 per sample, increments below 3e5 rpm^2 per step damped, Theta = [0, 0.9].
 template <typename Scalar>
 [[nodiscard]] constexpr IndiAdaptation<Scalar> tuned_indi_adaptation() noexcept {

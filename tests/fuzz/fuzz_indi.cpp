@@ -102,7 +102,8 @@ void run(Input& in) {
     } else {
       (void)c.adapt(out, a, dt);
     }
-    QUADFTC_FUZZ_CHECK(quadftc::fuzz::finite(c.gyro_filter().value) && quadftc::fuzz::finite(c.gyro_filter().derivative));
+    QUADFTC_FUZZ_CHECK(quadftc::fuzz::finite(c.gyro_filter().value) &&
+                       quadftc::fuzz::finite(c.gyro_filter().derivative));
     QUADFTC_FUZZ_CHECK(quadftc::fuzz::finite(c.actuator_filter().value) &&
                        quadftc::fuzz::finite(c.actuator_filter().derivative));
     QUADFTC_FUZZ_CHECK(quadftc::fuzz::finite(c.actuator_omega_sq()));
