@@ -28,7 +28,7 @@ struct ControllerSettings {
 };
 
 template <typename S>
-using AnyController = std::variant<AdaptiveFtc<S>, NominalBackstepping<S>, PidAttitude<S>>;
+using AnyController = std::variant<AdaptiveFtc<S>, NominalBackstepping<S>, PidAttitude<S>, IndiAttitude<S>>;
 
 template <typename S>
 struct ControllerRow {
@@ -56,17 +56,28 @@ template <typename S>
 AnyController<S> make_pid(const ControllerSettings& s) {
   return sim::make_pid<S>(s.altitude);
 }
+template <typename S>
+AnyController<S> make_indi(const ControllerSettings& s) {
+  return sim::make_indi<S>(s.altitude, false);
+}
+template <typename S>
+AnyController<S> make_indi_adaptive(const ControllerSettings& s) {
+  return sim::make_indi<S>(s.altitude, true);
+}
 }  // namespace detail
 
 /// The table (order: the campaign's default order).
 template <typename S>
-[[nodiscard]] inline const std::array<ControllerRow<S>, 4>& controller_table() {
-  static const std::array<ControllerRow<S>, 4> table{{
+[[nodiscard]] inline const std::array<ControllerRow<S>, 6>& controller_table() {
+  static const std::array<ControllerRow<S>, 6> table{{
       {"adaptive", "adaptive FTC (today: the gradient law of eqs. 28-34)", true, &detail::make_gradient_adaptive<S>},
       {"adaptive-gradient", "adaptive FTC, the paper's tracking-error gradient law (eqs. 28-34)", true,
        &detail::make_gradient_adaptive<S>},
       {"nominal", "nominal backstepping (eqs. 25-26)", false, &detail::make_nominal<S>},
       {"pid", "PID baseline (presets::tuned_pid)", false, &detail::make_pid<S>},
+      {"indi", "INDI, G from the healthy mixer (indi.hpp, presets::tuned_indi)", false, &detail::make_indi<S>},
+      {"indi-adaptive", "adaptive INDI, NLMS effectiveness estimate (presets::tuned_indi_adaptation)", true,
+       &detail::make_indi_adaptive<S>},
   }};
   return table;
 }

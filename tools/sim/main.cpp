@@ -5,6 +5,8 @@
 //               [--no-mag] [--imu mpu9250|uncalibrated|ideal] [--scalar float|double]
 //               [--log-every N] [--substeps N] [--drag K]
 //               [--sigma-rho S] [--sigma-kappa S]   (adaptation gains, all rotors)
+//               [--fault-rotor N --fault-factor A]  (replace the faults: rotor N at alpha = beta = A)
+//               [--motor-tau S] [--gyro-noise-scale X]  (plant rotor lag, gyro noise density factor)
 //   quadftc-sim --list
 //   quadftc-sim --help                                (generated from the options below)
 //
@@ -51,6 +53,10 @@ struct Options {
   double drag_per_s = -1.0;
   double sigma_rho = -1.0;    // < 0: the preset's adaptation gains
   double sigma_kappa = -1.0;
+  long fault_rotor = 0;          // 1..4: replace the scenario's faults by one step fault
+  double fault_factor = -1.0;    // its alpha = beta
+  double motor_tau_s = -1.0;     // > 0: both rotor lags of the plant (spin-up and spin-down)
+  double gyro_noise_scale = 1.0; // factor on the gyro noise density of the IMU model
   bool altitude = false;
   bool no_mag = false;
   bool imu_given = false;
@@ -114,6 +120,17 @@ int parse(int argc, char** argv, Options& o) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--sigma-kappa", o.sigma_kappa, "drag adaptation gain, all rotors (adaptive laws)")
       ->check(CLI::NonNegativeNumber);
+  auto* fault_rotor = app.add_option("--fault-rotor", o.fault_rotor,
+                                     "replace the faults by one step fault on this rotor (1..4) at the fault time")
+                          ->check(CLI::Range(1L, 4L));
+  auto* fault_factor = app.add_option("--fault-factor", o.fault_factor, "alpha = beta of --fault-rotor's fault")
+                           ->check(CLI::Range(0.0, 1.0));
+  fault_rotor->needs(fault_factor);
+  fault_factor->needs(fault_rotor);
+  app.add_option("--motor-tau", o.motor_tau_s, "plant rotor lag, spin-up and spin-down [s]")
+      ->check(CLI::Range(1e-4, 1.0));
+  app.add_option("--gyro-noise-scale", o.gyro_noise_scale, "factor on the gyro noise density")
+      ->check(CLI::Range(0.0, 100.0));
   if (argc <= 1) {
     std::fprintf(stderr, "%s", app.help().c_str());
     return 1;
@@ -248,6 +265,10 @@ int run(const Options& o, const Resolved<S>& rv, Controller controller) {
   js["imu"] = rv.imu;
   js["magnetometer"] = rv.use_mag;
   js["drag_per_s"] = num(static_cast<double>(cfg.drag_per_s));
+  js["fault_rotor"] = o.fault_rotor;
+  js["fault_factor"] = o.fault_rotor > 0 ? num(o.fault_factor) : nlohmann::ordered_json();
+  js["motor_time_constant_s"] = o.motor_tau_s > 0.0 ? num(o.motor_tau_s) : nlohmann::ordered_json();
+  js["gyro_noise_scale"] = num(o.gyro_noise_scale);
   js["seed"] = o.seed;
   js["duration_s"] = num(simulated_s);
   js["fault_time_s"] = num(static_cast<double>(m.fault_time_s()));
@@ -330,6 +351,19 @@ int dispatch(const Options& o) {
   (void)quadftc::cli::imu_from_name<S>(rv.imu, rv.cfg.imu);  // names checked by CLI11 / the reader
   rv.cfg.use_mag = rv.use_mag;
   rv.cfg.altitude_loop = rv.altitude;
+  if (o.fault_rotor > 0) {
+    const S t_af = std::isfinite(rv.cfg.scenario.fault_time_s) ? rv.cfg.scenario.fault_time_s
+                                                                : sim::default_fault_time_s<S>();
+    rv.cfg.scenario.faults = sim::FaultSchedule<S, 4>{};
+    rv.cfg.scenario.faults.rotor[static_cast<std::size_t>(o.fault_rotor - 1)] =
+        sim::step_fault<S>(t_af, static_cast<S>(o.fault_factor), static_cast<S>(o.fault_factor));
+    rv.cfg.scenario.fault_time_s = t_af;
+  }
+  if (o.motor_tau_s > 0.0) {
+    rv.cfg.mismatch.motor_time_constant_up_s = static_cast<S>(o.motor_tau_s);
+    rv.cfg.mismatch.motor_time_constant_down_s = static_cast<S>(o.motor_tau_s);
+  }
+  rv.cfg.imu.gyro_noise_density *= static_cast<S>(o.gyro_noise_scale);
   if (o.drag_per_s >= 0.0) rv.cfg.drag_per_s = static_cast<S>(o.drag_per_s);
   rv.settings.paper_preset = rv.preset == "paper";
   rv.settings.altitude = rv.altitude;
