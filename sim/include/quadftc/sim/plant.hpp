@@ -9,6 +9,10 @@
 /// (mixer.hpp, eqs. 11-15), with the true (scheduled) alpha, beta and the lagged speeds.
 /// One control period is split into `substeps` RK4 steps; within each, the wrench varies
 /// linearly between its values at the ends of the substep.
+/// Rotor gyroscopic terms (body.rotor_inertia_kgm2 > 0): rotor s spins counter-clockwise
+/// seen from above when its yaw entry M(3, s) > 0 (mixer.hpp's sign rule), i.e. its angular
+/// velocity points up, along -z_B, so h_r = -J_r sum_s sign(M(3, s)) Omega_s e_z (FRD);
+/// a lost rotor (alpha = 0) is taken as stopped.
 
 #include "quadftc/mixer.hpp"
 #include "quadftc/params.hpp"
@@ -68,12 +72,24 @@ class Plant {
     const Scalar h = dt / static_cast<Scalar>(substeps_);
     for (int i = 0; i < substeps_; ++i) {
       const Vec4<Scalar> w_start = wrench_at(time_s_);
+      const Vector speed_start = rotors_.speed();
       rotors_.advance(h);
       const Scalar t_end = advanced_time(h);
       const Vec4<Scalar> w_end = wrench_at(t_end);
-      state_ = body_.step(state_, w_start, w_end, h);
+      // Both ends with the faults at the end: a rotor lost in this substep takes its
+      // momentum with it (no reaction impulse from the loss itself).
+      const Vector alpha_end = faults_.alpha(t_end);
+      const Vec3<Scalar> h_start = rotor_momentum(alpha_end, speed_start);
+      const Vec3<Scalar> h_end = rotor_momentum(alpha_end, rotors_.speed());
+      state_ = body_.step(state_, w_start, w_end, h, h_start, h_end);
       time_s_ = t_end;
     }
+  }
+
+  /// Angular momentum of the rotors about body z now [kg m^2/s], FRD (zero without rotor
+  /// inertia).
+  [[nodiscard]] Vec3<Scalar> rotor_momentum() const noexcept {
+    return rotor_momentum(faults_.alpha(time_s_), rotors_.speed());
   }
 
   /// Rotor wrench now (true faults, current speeds).
@@ -102,6 +118,18 @@ class Plant {
     const Scalar t = time_s_ + y;
     time_carry_ = (t - time_s_) - y;
     return t;
+  }
+
+  [[nodiscard]] Vec3<Scalar> rotor_momentum(const Vector& alpha, const Vector& speed) const noexcept {
+    Vec3<Scalar> h = Vec3<Scalar>::Zero();
+    const Scalar jr = params_.body.rotor_inertia_kgm2;
+    if (!(jr > Scalar(0))) return h;
+    for (int s = 0; s < N; ++s) {
+      if (!(alpha(s) > Scalar(0))) continue;  // a lost rotor is stopped
+      const Scalar spin = params_.mixer(3, s) > Scalar(0) ? Scalar(1) : Scalar(-1);
+      h.z() -= jr * spin * speed(s);
+    }
+    return h;
   }
 
   [[nodiscard]] Vec4<Scalar> wrench_at(Scalar t) const noexcept {

@@ -9,8 +9,12 @@
 /// - The input is the wrench w = (U [N], tau [N m]) of mixer.hpp: thrust U acts along -z_B.
 /// - Equations (5)-(10) of the paper, in full 3-D: p_dot = v, m v_dot = R(q) (0, 0, -U) +
 ///   m g e3, q_dot = g1(q) omega (eq. 9), J omega_dot = -omega x (J omega) + tau.
-///   J is diagonal (principal axes, Table 1). Rotor gyroscopic terms are left out, as in
-///   the paper's model.
+///   J is diagonal (principal axes, Table 1).
+/// - Rotor gyroscopic terms (not in the paper's model; off when the rotor inertia is 0):
+///   with the rotors' angular momentum h_r about body z, the Euler equation of the body
+///   with spinning rotors is J omega_dot = tau - omega x (J omega + h_r) - h_r_dot
+///   (docs/theory.md, "Rotor gyroscopic terms"); h_r_dot is the reaction torque of the
+///   rotors' acceleration. The caller (plant.hpp) computes h_r from the rotor speeds.
 /// - Optional linear drag (not in the paper's model): body force -m diag(k) R(q)^T v. It
 ///   matters for attitude estimation: without it a tilted vehicle accelerates forever and
 ///   its accelerometer reads thrust along body z only, so no accelerometer-aided filter
@@ -29,6 +33,7 @@ struct RigidBodyParams {
   Vec3<Scalar> inertia_kgm2;  ///< diag(J_phi, J_theta, J_psi) [kg m^2], all > 0
   Scalar gravity_mps2;      ///< g, along +z of NED
   Vec3<Scalar> linear_drag_per_s = Vec3<Scalar>::Zero();  ///< k: drag force / (m * body velocity) [1/s]
+  Scalar rotor_inertia_kgm2 = Scalar(0);  ///< J_r of one rotor about its axis (0: no gyroscopic terms)
 };
 
 /// Full state of the body.
@@ -62,6 +67,13 @@ class RigidBody {
   /// Equations of motion for wrench w = (U, tau).
   /// @note Eqs. (5)-(10) of the paper, extended to the horizontal axes.
   [[nodiscard]] RigidBodyRate<Scalar> derivative(const RigidBodyState<Scalar>& x, const Vec4<Scalar>& w) const noexcept {
+    return derivative(x, w, Vec3<Scalar>::Zero());
+  }
+
+  /// Equations of motion with rotor angular momentum h_r [kg m^2/s] (body frame): the
+  /// torque in w must already include the reaction -h_r_dot.
+  [[nodiscard]] RigidBodyRate<Scalar> derivative(const RigidBodyState<Scalar>& x, const Vec4<Scalar>& w,
+                                                 const Vec3<Scalar>& rotor_momentum) const noexcept {
     RigidBodyRate<Scalar> d;
     d.velocity_mps = x.velocity_mps;
     const Mat3<Scalar> r = rotation_matrix<Scalar>(x.attitude);
@@ -69,7 +81,7 @@ class RigidBody {
     d.acceleration_mps2.z() += params_.gravity_mps2;
     d.attitude_rate = quaternion_rate<Scalar>(x.attitude, x.body_rate_rad_s);
     const Vec3<Scalar> torque = w.template tail<3>();
-    const Vec3<Scalar> momentum = params_.inertia_kgm2.cwiseProduct(x.body_rate_rad_s);
+    const Vec3<Scalar> momentum = params_.inertia_kgm2.cwiseProduct(x.body_rate_rad_s) + rotor_momentum;
     d.angular_acceleration_rad_s2 = inverse_inertia_.cwiseProduct(torque - x.body_rate_rad_s.cross(momentum));
     return d;
   }
@@ -84,12 +96,24 @@ class RigidBody {
   /// the step (the motor speeds move during it); pass the same value twice for a hold.
   [[nodiscard]] RigidBodyState<Scalar> step(const RigidBodyState<Scalar>& x, const Vec4<Scalar>& w_start,
                                             const Vec4<Scalar>& w_end, Scalar dt) const noexcept {
-    const Vec4<Scalar> w_mid = Scalar(0.5) * (w_start + w_end);
+    return step(x, w_start, w_end, dt, Vec3<Scalar>::Zero(), Vec3<Scalar>::Zero());
+  }
+
+  /// RK4 step with the rotor momentum varying linearly from h_start to h_end over the step;
+  /// the reaction torque -(h_end - h_start) / dt is added to the wrench's torque.
+  [[nodiscard]] RigidBodyState<Scalar> step(const RigidBodyState<Scalar>& x, const Vec4<Scalar>& w_start,
+                                            const Vec4<Scalar>& w_end, Scalar dt, const Vec3<Scalar>& h_start,
+                                            const Vec3<Scalar>& h_end) const noexcept {
+    Vec4<Scalar> reaction = Vec4<Scalar>::Zero();
+    if (dt > Scalar(0)) reaction.template tail<3>() = -(h_end - h_start) / dt;
+    const Vec4<Scalar> w0 = w_start + reaction, w1 = w_end + reaction;
+    const Vec4<Scalar> w_mid = Scalar(0.5) * (w0 + w1);
+    const Vec3<Scalar> h_mid = Scalar(0.5) * (h_start + h_end);
     const Scalar half = Scalar(0.5) * dt;
-    const RigidBodyRate<Scalar> k1 = derivative(x, w_start);
-    const RigidBodyRate<Scalar> k2 = derivative(advance(x, k1, half), w_mid);
-    const RigidBodyRate<Scalar> k3 = derivative(advance(x, k2, half), w_mid);
-    const RigidBodyRate<Scalar> k4 = derivative(advance(x, k3, dt), w_end);
+    const RigidBodyRate<Scalar> k1 = derivative(x, w0, h_start);
+    const RigidBodyRate<Scalar> k2 = derivative(advance(x, k1, half), w_mid, h_mid);
+    const RigidBodyRate<Scalar> k3 = derivative(advance(x, k2, half), w_mid, h_mid);
+    const RigidBodyRate<Scalar> k4 = derivative(advance(x, k3, dt), w1, h_end);
     const Scalar sixth = dt / Scalar(6);
     RigidBodyState<Scalar> out;
     out.position_m = x.position_m + sixth * (k1.velocity_mps + Scalar(2) * (k2.velocity_mps + k3.velocity_mps) +
@@ -107,10 +131,11 @@ class RigidBody {
     return out;
   }
 
-  /// Angular momentum in the inertial frame, R(q) J omega [kg m^2/s] (conserved when
-  /// tau = 0).
-  [[nodiscard]] Vec3<Scalar> angular_momentum_inertial(const RigidBodyState<Scalar>& x) const noexcept {
-    return rotation_matrix<Scalar>(x.attitude) * params_.inertia_kgm2.cwiseProduct(x.body_rate_rad_s);
+  /// Angular momentum in the inertial frame, R(q) (J omega + h_r) [kg m^2/s] (conserved
+  /// when tau = 0).
+  [[nodiscard]] Vec3<Scalar> angular_momentum_inertial(const RigidBodyState<Scalar>& x,
+                                                       const Vec3<Scalar>& rotor_momentum = Vec3<Scalar>::Zero()) const noexcept {
+    return rotation_matrix<Scalar>(x.attitude) * (params_.inertia_kgm2.cwiseProduct(x.body_rate_rad_s) + rotor_momentum);
   }
 
   /// Rotational kinetic energy 1/2 omega^T J omega [J] (conserved when tau = 0).
