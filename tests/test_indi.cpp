@@ -23,6 +23,7 @@ namespace {
 
 using quadftc::Allocation;
 using quadftc::IndiAttitude;
+using quadftc::IndiAdaptation;
 using quadftc::IndiGains;
 using quadftc::LawOutput;
 using quadftc::Mat4;
@@ -297,24 +298,65 @@ TYPED_TEST(IndiTest, BadInputGivesFiniteOutputAndStatus) {
   EXPECT_TRUE(quadftc::all_finite(out.wrench));
 }
 
-TYPED_TEST(IndiTest, BadGainsAreReportedAndReplaced) {
+// Configuration is refused, never replaced: each invalid field alone is named by validate(),
+// the law reports bad_params and outputs the refused command (zero wrench, rotors at minimum).
+TYPED_TEST(IndiTest, EveryInvalidFieldIsNamedAndRefused) {
   using S = TypeParam;
+  using quadftc::IndiAdaptationField;
+  using quadftc::IndiGainsField;
   const S nan = std::numeric_limits<S>::quiet_NaN();
-  IndiGains<S> g = quadftc::presets::tuned_indi<S>();
-  g.bandwidth_rad_s[0] = S(-1);
-  g.filter_cutoff_hz = nan;
-  g.motor_time_constant_s = S(0);
-  g.rotor_inertia_kgm2 = S(-1);
-  IndiAttitude<S> c(this->vehicle, g, this->M);
+  const IndiGains<S> good = quadftc::presets::tuned_indi<S>();
+  ASSERT_TRUE(quadftc::is_valid(good.validate()));
+  struct GainCase {
+    void (*spoil)(IndiGains<S>&, S);
+    IndiGainsField field;
+  };
+  const GainCase gain_cases[] = {
+      {[](IndiGains<S>& g, S) { g.bandwidth_rad_s[1] = S(0); }, IndiGainsField::bandwidth_rad_s},
+      {[](IndiGains<S>& g, S n) { g.damping[2] = n; }, IndiGainsField::damping},
+      {[](IndiGains<S>& g, S) { g.filter_cutoff_hz = S(2e4); }, IndiGainsField::filter_cutoff_hz},
+      {[](IndiGains<S>& g, S) { g.filter_damping = S(0.05); }, IndiGainsField::filter_damping},
+      {[](IndiGains<S>& g, S) { g.motor_time_constant_s = S(0); }, IndiGainsField::motor_time_constant_s},
+      {[](IndiGains<S>& g, S) { g.rotor_inertia_kgm2 = S(-1e-6); }, IndiGainsField::rotor_inertia_kgm2},
+      {[](IndiGains<S>& g, S n) { g.speed_unit_rad_s = n; }, IndiGainsField::speed_unit_rad_s},
+  };
+  const VehicleState<S> x{this->tilted(), Vec3<S>(S(0.1), S(0), S(0)), S(0), S(0)};
+  for (const GainCase& gc : gain_cases) {
+    IndiGains<S> g = good;
+    gc.spoil(g, nan);
+    EXPECT_EQ(g.validate(), gc.field);
+    IndiAttitude<S> c(this->vehicle, g, this->M);
+    EXPECT_EQ(c.status(), Status::bad_params);
+    const LawOutput<S> out = c.compute(x, this->level());
+    EXPECT_EQ(out.status, Status::bad_params);
+    EXPECT_EQ(out.wrench, Vec4<S>::Zero());
+  }
+  const IndiAdaptation<S> good_a = quadftc::presets::tuned_indi_adaptation<S>();
+  ASSERT_TRUE(quadftc::is_valid(good_a.validate()));
+  struct AdaptCase {
+    void (*spoil)(IndiAdaptation<S>&, S);
+    IndiAdaptationField field;
+  };
+  const AdaptCase adapt_cases[] = {
+      {[](IndiAdaptation<S>& a, S) { a.rate_rho = S(1); }, IndiAdaptationField::rate_rho},
+      {[](IndiAdaptation<S>& a, S n) { a.rate_kappa = n; }, IndiAdaptationField::rate_kappa},
+      {[](IndiAdaptation<S>& a, S) { a.min_excitation_omega_sq = S(0); }, IndiAdaptationField::min_excitation_omega_sq},
+      {[](IndiAdaptation<S>& a, S) { a.theta_max = S(-0.1); }, IndiAdaptationField::theta_max},
+  };
+  for (const AdaptCase& ac : adapt_cases) {
+    IndiAdaptation<S> a = good_a;
+    ac.spoil(a, nan);
+    EXPECT_EQ(a.validate(), ac.field);
+    IndiAttitude<S> c(this->vehicle, good, this->M, {}, quadftc::presets::tuned_gains<S>(), a);
+    EXPECT_EQ(c.status(), Status::bad_params);
+    EXPECT_EQ(c.compute(x, this->level()).wrench, Vec4<S>::Zero());
+  }
+  // A non-finite mixer is refused the same way.
+  Mat4<S> bad_m = this->M;
+  bad_m(0, 0) = nan;
+  IndiAttitude<S> c(this->vehicle, good, bad_m);
   EXPECT_EQ(c.status(), Status::bad_params);
-  const LawOutput<S> out =
-      c.compute(VehicleState<S>{this->tilted(), Vec3<S>(S(0.1), S(0), S(0)), S(0), S(0)}, this->level());
-  EXPECT_TRUE(quadftc::all_finite(out.wrench));
-  // The replacement is the preset: the same torque as a controller built from it.
-  IndiAttitude<S> ref = tuned<S>(this->vehicle, this->M);
-  const LawOutput<S> expected =
-      ref.compute(VehicleState<S>{this->tilted(), Vec3<S>(S(0.1), S(0), S(0)), S(0), S(0)}, this->level());
-  EXPECT_NEAR(out.wrench(1), expected.wrench(1), per_type<S>(1e-9, 1e-15));
+  EXPECT_EQ(c.compute(x, this->level()).wrench, Vec4<S>::Zero());
 }
 
 // set_fault_estimate builds G = faulted_effectiveness(M, 1 - theta_rho, 1 - theta_kappa).

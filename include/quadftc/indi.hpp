@@ -29,6 +29,7 @@
 #include <cstddef>
 
 #include "quadftc/backstepping.hpp"
+#include "quadftc/detail/law_helpers.hpp"
 #include "quadftc/mixer.hpp"
 #include "quadftc/params.hpp"
 #include "quadftc/presets.hpp"
@@ -71,8 +72,10 @@ struct SecondOrderLowPass {
 /// law, effectiveness() the G it allocates with, adapt() advances the actuator model (and the
 /// effectiveness estimate when adaptation is on).
 ///
-/// Invariants: gains, filter, motor model and speed unit positive and finite, J_r >= 0 (bad
-/// values replaced by presets::tuned_indi at construction, status() reports bad_params);
+/// Invariants: built from valid configuration (IndiGains::validate(),
+/// IndiAdaptation::validate(), the law's VehicleParams / BacksteppingGains / options, a
+/// finite mixer) or refused: then every compute() returns the refused output (zero wrench,
+/// bad_params), adapt() does nothing and status() reports bad_params (docs/design.md);
 /// theta estimates in [0, theta_max]; filter and actuator states finite; every output
 /// finite.
 template <typename Scalar>
@@ -92,39 +95,34 @@ class IndiAttitude {
                const IndiAdaptation<Scalar>& adaptation = indi_no_adaptation<Scalar>()) noexcept
       : law_(vehicle, thrust_gains, options), mixer_(mixer) {
     status_ |= law_.status();
-    const IndiGains<Scalar> safe = presets::tuned_indi<Scalar>();
+    refused_ = has(status_, Status::bad_params) || !is_valid(gains.validate()) || !is_valid(adaptation.validate()) ||
+               !all_finite(mixer_);
+    if (refused_) {
+      // Configuration refused, never replaced: zero gains and G, refused output every step.
+      status_ |= Status::bad_params;
+      mixer_.setZero();
+      base_ = mixer_;
+      theta_rho_set_.setZero();
+      theta_kappa_set_.setZero();
+      reset();
+      return;
+    }
     for (int i = 0; i < 3; ++i) {
       const auto u = static_cast<std::size_t>(i);
-      const Scalar wn = detail::positive_or(gains.bandwidth_rad_s[u], safe.bandwidth_rad_s[u], status_);
-      const Scalar zeta = detail::positive_or(gains.damping[u], safe.damping[u], status_);
+      const Scalar wn = gains.bandwidth_rad_s[u];
+      const Scalar zeta = gains.damping[u];
       kp_(i) = wn * wn;
       kd_(i) = Scalar(2) * zeta * wn;
     }
-    filter_w_rad_s_ = Scalar(2) * Constants<Scalar>::pi() *
-                      detail::in_range_or(gains.filter_cutoff_hz, Scalar(1e-2), Scalar(1e4), safe.filter_cutoff_hz,
-                                          status_);
-    filter_zeta_ = detail::in_range_or(gains.filter_damping, Scalar(0.1), Scalar(10), safe.filter_damping, status_);
-    motor_tau_s_ =
-        detail::in_range_or(gains.motor_time_constant_s, Scalar(1e-4), Scalar(10), safe.motor_time_constant_s, status_);
+    filter_w_rad_s_ = Scalar(2) * Constants<Scalar>::pi() * gains.filter_cutoff_hz;
+    filter_zeta_ = gains.filter_damping;
+    motor_tau_s_ = gains.motor_time_constant_s;
     rotor_inertia_kgm2_ = gains.rotor_inertia_kgm2;
-    if (!(rotor_inertia_kgm2_ >= Scalar(0) && rotor_inertia_kgm2_ <= Scalar(1))) {
-      rotor_inertia_kgm2_ = safe.rotor_inertia_kgm2;
-      status_ |= Status::bad_params;
-    }
-    speed_unit_rad_s_ = detail::positive_or(gains.speed_unit_rad_s, safe.speed_unit_rad_s, status_);
-    rate_rho_ = adaptation_rate_or(adaptation.rate_rho);
-    rate_kappa_ = adaptation_rate_or(adaptation.rate_kappa);
-    min_excitation_omega_sq_ = detail::positive_or(
-        adaptation.min_excitation_omega_sq, presets::tuned_indi_adaptation<Scalar>().min_excitation_omega_sq, status_);
+    speed_unit_rad_s_ = gains.speed_unit_rad_s;
+    rate_rho_ = adaptation.rate_rho;
+    rate_kappa_ = adaptation.rate_kappa;
+    min_excitation_omega_sq_ = adaptation.min_excitation_omega_sq;
     theta_max_ = adaptation.theta_max;
-    if (!(theta_max_ >= Scalar(0) && theta_max_ < Scalar(1))) {
-      theta_max_ = Scalar(0.9);
-      status_ |= Status::bad_params;
-    }
-    if (!all_finite(mixer_)) {
-      mixer_.setZero();
-      status_ |= Status::bad_params;
-    }
     for (int s = 0; s < 4; ++s) yaw_sign_(s) = mixer_(3, s) < Scalar(0) ? Scalar(-1) : Scalar(1);
     base_ = mixer_;
     theta_rho_set_.setZero();
@@ -139,6 +137,10 @@ class IndiAttitude {
   [[nodiscard]] LawOutput<Scalar> compute(const VehicleState<Scalar>& state,
                                           const Setpoint<Scalar>& setpoint) noexcept {
     LawOutput<Scalar> out = law_.compute(state, setpoint);
+    if (refused_) {
+      detail::set_refused(out);
+      return out;
+    }
     Status st = out.status;
     // The law raised bad_state for a non-finite rate; a huge finite one is bounded here.
     Vec3<Scalar> w = state.body_rate_rad_s;
@@ -178,6 +180,7 @@ class IndiAttitude {
   /// @tparam AllocationT any type with `omega_sq` (Vec4), e.g. quadftc::Allocation.
   template <typename AllocationT>
   [[nodiscard]] Status adapt(const LawOutput<Scalar>& /*out*/, const AllocationT& allocation, Scalar dt_s) noexcept {
+    if (refused_) return Status::bad_params;
     if (!(dt_s > Scalar(0) && dt_s <= max_dt_s())) return Status::bad_dt;
     Status st = Status::ok;
     if (dt_s != gain_dt_s_) {
@@ -271,12 +274,6 @@ class IndiAttitude {
   [[nodiscard]] static constexpr Scalar max_omega_sq() noexcept { return Scalar(1e12); }
 
  private:
-  [[nodiscard]] Scalar adaptation_rate_or(Scalar rate) noexcept {
-    if (rate >= Scalar(0) && rate < Scalar(1)) return rate;  // false for NaN
-    status_ |= Status::bad_params;
-    return Scalar(0);
-  }
-
   [[nodiscard]] bool in_theta_set(const Vec4S& theta) const noexcept {
     return (theta.array() >= Scalar(0)).all() && (theta.array() <= theta_max_).all();
   }
@@ -397,6 +394,7 @@ class IndiAttitude {
   Scalar gain_dt_s_ = Scalar(-1);
   Scalar motor_gain_ = Scalar(0);
   bool initialised_ = false;
+  bool refused_ = false;
   Status status_ = Status::ok;
 };
 

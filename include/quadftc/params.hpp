@@ -374,6 +374,22 @@ template <typename E>
 /// Gains and models of the INDI attitude controller (indi.hpp, docs/theory.md section 9).
 /// Outer loop per body axis i: nu_i = -omega_n_i^2 e_i - 2 zeta_i omega_n_i omega_i,
 /// e = 2 r_e [rad]; inner loop: the increment of Smeur, Chu & de Croon (JGCD 2016).
+/// Fields of IndiGains, for IndiGains::validate().
+enum class IndiGainsField : std::uint8_t {
+  none = 0,
+  bandwidth_rad_s = 1u << 0,
+  damping = 1u << 1,
+  filter_cutoff_hz = 1u << 2,
+  filter_damping = 1u << 3,
+  motor_time_constant_s = 1u << 4,
+  rotor_inertia_kgm2 = 1u << 5,
+  speed_unit_rad_s = 1u << 6,
+};
+namespace detail {
+template <>
+struct is_field_set<IndiGainsField> : std::true_type {};
+}  // namespace detail
+
 template <typename Scalar>
 struct IndiGains {
   std::array<Scalar, 3> bandwidth_rad_s;  ///< omega_n of the attitude loop per axis [rad/s]
@@ -383,17 +399,59 @@ struct IndiGains {
   Scalar motor_time_constant_s;           ///< first-order rotor-speed model of the actuators [s]
   Scalar rotor_inertia_kgm2;              ///< J_r of one rotor + propeller; 0 turns the yaw term off
   Scalar speed_unit_rad_s;                ///< one unit of rotor speed in rad/s (rpm: 2 pi / 60)
+
+  /// bandwidth, damping, speed unit finite and > 0; filter cut-off in [0.01, 1e4] Hz, its
+  /// damping in [0.1, 10]; motor time constant in [1e-4, 10] s; J_r in [0, 1] kg m^2.
+  [[nodiscard]] constexpr IndiGainsField validate() const noexcept {
+    using detail::flag_unless;
+    const auto positive = [](Scalar x) { return detail::is_positive(x); };
+    IndiGainsField e = IndiGainsField::none;
+    e |= flag_unless(detail::all_of(bandwidth_rad_s, positive), IndiGainsField::bandwidth_rad_s);
+    e |= flag_unless(detail::all_of(damping, positive), IndiGainsField::damping);
+    e |= flag_unless(detail::in_range(filter_cutoff_hz, Scalar(1e-2), Scalar(1e4)), IndiGainsField::filter_cutoff_hz);
+    e |= flag_unless(detail::in_range(filter_damping, Scalar(0.1), Scalar(10)), IndiGainsField::filter_damping);
+    e |= flag_unless(detail::in_range(motor_time_constant_s, Scalar(1e-4), Scalar(10)),
+                     IndiGainsField::motor_time_constant_s);
+    e |= flag_unless(detail::in_range(rotor_inertia_kgm2, Scalar(0), Scalar(1)), IndiGainsField::rotor_inertia_kgm2);
+    e |= flag_unless(detail::is_positive(speed_unit_rad_s), IndiGainsField::speed_unit_rad_s);
+    return e;
+  }
 };
 
 /// Effectiveness adaptation of adaptive INDI (indi.hpp): normalised least-mean-squares on
 /// the filtered increments, theta as in AdaptiveFtc (rho_s* = (1 - theta_rho_s) rho).
 /// A rate of 0 turns that estimate off.
+/// Fields of IndiAdaptation, for IndiAdaptation::validate().
+enum class IndiAdaptationField : std::uint8_t {
+  none = 0,
+  rate_rho = 1u << 0,
+  rate_kappa = 1u << 1,
+  min_excitation_omega_sq = 1u << 2,
+  theta_max = 1u << 3,
+};
+namespace detail {
+template <>
+struct is_field_set<IndiAdaptationField> : std::true_type {};
+}  // namespace detail
+
 template <typename Scalar>
 struct IndiAdaptation {
   Scalar rate_rho;             ///< NLMS step of theta_rho per sample, in [0, 1)
   Scalar rate_kappa;           ///< NLMS step of theta_kappa per sample, in [0, 1)
   Scalar min_excitation_omega_sq;  ///< squared-speed increment below which an update is scaled down
   Scalar theta_max;            ///< upper bound of theta, in [0, 1)
+
+  /// rates in [0, 1), excitation floor finite and > 0, theta_max in [0, 1).
+  [[nodiscard]] constexpr IndiAdaptationField validate() const noexcept {
+    using detail::flag_unless;
+    const auto unit_step = [](Scalar x) { return x >= Scalar(0) && x < Scalar(1); };  // false for NaN
+    IndiAdaptationField e = IndiAdaptationField::none;
+    e |= flag_unless(unit_step(rate_rho), IndiAdaptationField::rate_rho);
+    e |= flag_unless(unit_step(rate_kappa), IndiAdaptationField::rate_kappa);
+    e |= flag_unless(detail::is_positive(min_excitation_omega_sq), IndiAdaptationField::min_excitation_omega_sq);
+    e |= flag_unless(unit_step(theta_max), IndiAdaptationField::theta_max);
+    return e;
+  }
 };
 
 }  // namespace quadftc

@@ -111,22 +111,27 @@ template <typename Scalar>
 /// 25 ms spin-down); rotor inertia off (the simulated plant has none); speeds in rpm.
 template <typename Scalar>
 [[nodiscard]] constexpr IndiGains<Scalar> tuned_indi() noexcept {
-  return IndiGains<Scalar>{
-      {Scalar(16), Scalar(16), Scalar(3.6)},      // bandwidth_rad_s
-      {Scalar(0.98), Scalar(0.98), Scalar(0.83)},  // damping
-      Scalar(20),                                  // filter_cutoff_hz
-      Scalar(0.70710678118654752),                 // filter_damping (Butterworth)
-      Scalar(0.02),                                // motor_time_constant_s
-      Scalar(0),                                   // rotor_inertia_kgm2 (off)
-      Scalar(0.10471975511965976),                 // speed_unit_rad_s: 1 rpm = 2 pi / 60 rad/s
-  };
+  IndiGains<Scalar> g{};
+  g.bandwidth_rad_s = {Scalar(16), Scalar(16), Scalar(3.6)};
+  g.damping = {Scalar(0.98), Scalar(0.98), Scalar(0.83)};
+  g.filter_cutoff_hz = Scalar(20);
+  g.filter_damping = Scalar(0.70710678118654752);  // Butterworth
+  g.motor_time_constant_s = Scalar(0.02);
+  g.rotor_inertia_kgm2 = Scalar(0);                // yaw term off
+  g.speed_unit_rad_s = Scalar(0.10471975511965976);  // 1 rpm = 2 pi / 60 rad/s
+  return g;
 }
 
 /// Adaptive INDI's effectiveness estimate for tuned_indi (docs/theory.md section 9, "Adaptive INDI"):
 /// NLMS step 0.02 per sample, increments below 3e5 rpm^2 per step damped, Theta = [0, 0.9].
 template <typename Scalar>
 [[nodiscard]] constexpr IndiAdaptation<Scalar> tuned_indi_adaptation() noexcept {
-  return IndiAdaptation<Scalar>{Scalar(0.02), Scalar(0.02), Scalar(3e5), Scalar(0.9)};
+  IndiAdaptation<Scalar> a{};
+  a.rate_rho = Scalar(0.02);
+  a.rate_kappa = Scalar(0.02);
+  a.min_excitation_omega_sq = Scalar(3e5);
+  a.theta_max = Scalar(0.9);
+  return a;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -154,16 +159,16 @@ template <typename Scalar>
 /// speed at sigma = 1 (1435.73 rad/s).
 template <typename Scalar>
 [[nodiscard]] constexpr VehicleParams<Scalar> rflysim_x450() noexcept {
-  return VehicleParams<Scalar>{
-      Scalar(2.0843),                                        // mass_kg
-      {Scalar(0.01731), Scalar(0.01977), Scalar(0.03026)},   // inertia_kgm2
-      Scalar(0.225),                                         // arm_length_m
-      Scalar(1.6575e-5),                                     // thrust_coeff [N/(rad/s)^2]
-      Scalar(1.4232e-7),                                     // torque_coeff [N m/(rad/s)^2]
-      Scalar(9.8),                                           // gravity_mps2 (RflySim's value)
-      Scalar(1197.53) * Scalar(0.05) + Scalar(238.2),        // rotor_speed_min [rad/s]
-      Scalar(1197.53) + Scalar(238.2),                       // rotor_speed_max [rad/s]
-  };
+  VehicleParams<Scalar> v{};
+  v.mass_kg = Scalar(2.0843);
+  v.inertia_kgm2 = {Scalar(0.01731), Scalar(0.01977), Scalar(0.03026)};
+  v.arm_length_m = Scalar(0.225);
+  v.thrust_coeff = Scalar(1.6575e-5);  // [N/(rad/s)^2]
+  v.torque_coeff = Scalar(1.4232e-7);  // [N m/(rad/s)^2]
+  v.gravity_mps2 = Scalar(9.8);        // RflySim's value
+  v.rotor_speed_min = Scalar(1197.53) * Scalar(0.05) + Scalar(238.2);  // [rad/s]
+  v.rotor_speed_max = Scalar(1197.53) + Scalar(238.2);                 // [rad/s]
+  return v;
 }
 
 /// The inverse of omega = 1197.53 (PWM - 1000) / 1000 + 238.2 in rotor_output.hpp's form
@@ -172,8 +177,11 @@ template <typename Scalar>
 /// STM32F722 APB timer at 108 MHz, as paper_pwm().
 template <typename Scalar>
 [[nodiscard]] constexpr PwmParams<Scalar> rflysim_x450_pwm() noexcept {
-  return PwmParams<Scalar>{Scalar(1000) / Scalar(1197.53), Scalar(1000) - Scalar(238.2) * Scalar(1000) / Scalar(1197.53),
-                           Scalar(108e6)};
+  PwmParams<Scalar> p{};
+  p.slope_us_per_rpm = Scalar(1000) / Scalar(1197.53);  // [us per rad/s] for this preset
+  p.offset_us = Scalar(1000) - Scalar(238.2) * Scalar(1000) / Scalar(1197.53);
+  p.timer_clock_hz = Scalar(108e6);
+  return p;
 }
 
 /// First-order motor time constant [s] (same up and down).
