@@ -6,6 +6,7 @@
 #include "quadftc/allocation.hpp"
 #include "quadftc/attitude_loop.hpp"
 #include "quadftc/backstepping.hpp"
+#include "quadftc/fault_estimator.hpp"
 #include "quadftc/gyro_clip.hpp"
 #include "quadftc/madgwick.hpp"
 #include "quadftc/mixer.hpp"

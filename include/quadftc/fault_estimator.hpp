@@ -1,0 +1,591 @@
+#pragma once
+/// @file fault_estimator.hpp
+/// @brief Online estimator of per-rotor effectiveness from the IMU and the applied rotor
+/// commands, with nuisance parameters, and the FaultReport a flight stack acts on.
+///
+/// Conventions (docs/theory.md §9):
+/// - Body frame FRD; gyro [rad/s]; specific force [m/s^2] (level at rest reads (0, 0, -g));
+///   squared speeds Omega_bar in the unit of rho and kappa (rpm^2 for the paper's presets).
+/// - Effectiveness eta_s = 1 - theta_s (rho_s* = eta_alpha_s rho, kappa_s* = eta_beta_s kappa,
+///   eq. 15). theta lives in Theta = [0, theta_max].
+/// - Model (rigid body, eqs. 19-22 with B of eq. 15), with W_s the squared speed the rotor
+///   actually has (ESC telemetry, or a first-order motor model driven by the applied command):
+///     thrust row:  -m f_z = c sum_s M_0s eta_alpha_s W_s                 (c: collective scale)
+///     torque rows: J omega_dot + omega x J omega = M_tau diag(eta) W + b  (b: body-torque bias)
+///   (roll/pitch entries of column s scale with eta_alpha_s, the yaw entry with eta_beta_s.)
+/// - Every signal of the model (gyro, gyroscopic term, specific force, W) passes through the
+///   same second-order low-pass H(s) = wn^2 / (s^2 + 2 zeta wn s + wn^2), discretised with the
+///   trapezoidal (Tustin) rule; omega_dot is the derivative state of the gyro's filter, never a
+///   finite difference of the gyro. Because the model is linear in the signals for constant
+///   parameters, the filtered model holds exactly (synchronised filtering, as in adaptive INDI).
+/// - Estimator: extended Kalman filter on the random-walk parameters p = (theta_alpha, c, b,
+///   [theta_beta]) with separate process noise for faults (fast) and nuisances (slow), a prior
+///   toward healthy, sequential scalar row updates, projection into the parameter box, and
+///   each variance capped at its prior (docs/theory.md §9.4).
+/// - The filter's fault states live in [-theta_max, theta_max]; the report (and every user of
+///   the estimate) sees their projection onto Theta.
+/// - Confidence of an estimate: 1 - sqrt(P_ss / P_prior) in [0, 1].
+
+#include <cmath>
+#include <cstdint>
+
+#include "quadftc/mixer.hpp"
+#include "quadftc/params.hpp"
+#include "quadftc/status.hpp"
+#include "quadftc/types.hpp"
+
+namespace quadftc {
+
+/// How thrust and drag faults of a rotor are parametrised.
+/// coupled: alpha_s = beta_s (motor or ESC speed loss): four rows, four unknowns.
+/// independent: alpha_s, beta_s separately; the drag parts the yaw row cannot separate are
+/// regularised toward the coupled model and reported with low confidence.
+enum class FaultModel : std::uint8_t { coupled, independent };
+
+/// Settings of the estimator. Rates and standard deviations in the unit of the parameter
+/// (theta and c: dimensionless; b: normalised by the row reference, see FaultEstimator).
+template <typename Scalar>
+struct FaultEstimatorParams {
+  FaultModel model = FaultModel::coupled;
+  Scalar filter_natural_hz = Scalar(15);        ///< wn / (2 pi) of the synchronised low-pass
+  Scalar filter_damping = Scalar(0.7071067811865476);  ///< zeta
+  Scalar motor_time_constant_up_s = Scalar(0.0125);    ///< 0: speed follows the command at once
+  Scalar motor_time_constant_down_s = Scalar(0.025);
+  Scalar thrust_noise_std = Scalar(0.01);       ///< normalised thrust-row measurement noise
+  Scalar torque_noise_std = Scalar(0.01);       ///< normalised torque-row measurement noise
+  Scalar fault_prior_std = Scalar(0.1);         ///< largest std of each theta (confidence 0)
+  Scalar fault_initial_std = Scalar(0.01);      ///< std of each theta at take-off / reset
+  Scalar fault_walk_std = Scalar(0.02);         ///< random walk of each theta [1/sqrt(s)]
+  Scalar fault_jump_std = Scalar(0.1);          ///< std added to each theta on an innovation jump
+  Scalar jump_threshold = Scalar(25);           ///< normalised innovation squared (4 rows) of a jump
+  Scalar startup_s = Scalar(0.5);               ///< after take-off / reset: nuisances only
+  Scalar scale_prior_std = Scalar(0.3);         ///< prior std of c around 1
+  Scalar scale_walk_std = Scalar(0.001);        ///< random walk of c [1/sqrt(s)]
+  Scalar bias_prior_std = Scalar(0.2);          ///< prior std of each normalised bias
+  Scalar bias_walk_std = Scalar(0.001);         ///< random walk of the bias [1/sqrt(s)]
+  Scalar coupling_std = Scalar(0.1);            ///< independent: pseudo-measurement theta_b - theta_a = 0
+  Scalar theta_max = Scalar(0.9);               ///< upper bound of Theta, in (0, 1)
+  Scalar scale_min = Scalar(0.5);               ///< box of c
+  Scalar scale_max = Scalar(1.5);
+  Scalar bias_max = Scalar(1);                  ///< box of each normalised bias
+  Scalar max_dt_s = Scalar(0.1);                ///< longest accepted step
+  // Detection (FaultReport::detected)
+  Scalar detect_threshold = Scalar(0.1);        ///< theta above this ...
+  Scalar release_threshold = Scalar(0.05);      ///< ... and below this to clear (hysteresis)
+  Scalar persistence_s = Scalar(0.02);          ///< for this long, both ways
+  Scalar min_confidence = Scalar(0.5);          ///< detection needs at least this confidence
+  Scalar loss_theta_fraction = Scalar(0.98);    ///< complete loss: theta >= this * theta_max ...
+  Scalar loss_speed_fraction = Scalar(0.2);     ///< ... or measured speed below this * modelled speed
+};
+
+/// What the estimator concluded, every field finite. Bit s of a mask refers to rotor s.
+template <typename Scalar>
+struct FaultReport {
+  Vec4<Scalar> theta = Vec4<Scalar>::Zero();        ///< thrust-part fault estimate, 1 - eta_alpha
+  Vec4<Scalar> theta_drag = Vec4<Scalar>::Zero();   ///< drag-part fault estimate (coupled: = theta)
+  Vec4<Scalar> confidence = Vec4<Scalar>::Zero();   ///< of theta, in [0, 1]
+  Vec4<Scalar> confidence_drag = Vec4<Scalar>::Zero();  ///< of theta_drag, in [0, 1]
+  Vec4<Scalar> detect_time_s = Vec4<Scalar>::Constant(Scalar(-1));  ///< latest detection; -1: never
+  Scalar thrust_scale = Scalar(1);                  ///< c: -m f_z / (modelled thrust)
+  Vec3<Scalar> torque_bias_nm = Vec3<Scalar>::Zero();  ///< b [N m], FRD
+  Scalar time_s = Scalar(0);                        ///< estimator time (sum of accepted dt)
+  std::uint8_t detected = 0u;                       ///< threshold + hysteresis + persistence
+  std::uint8_t complete_loss = 0u;                  ///< theta at the top of Theta or speed ~ 0
+  std::uint8_t low_confidence = 0u;                 ///< drag part (or theta) below min_confidence
+  bool authority_exceeded = false;                  ///< thrust or roll/pitch demand not allocated
+  bool yaw_limited = false;                         ///< yaw demand not allocated
+};
+
+/// The estimator. Invariants: parameters inside their box, covariance symmetric with each
+/// variance in [0, prior]; every output finite; no heap.
+template <typename Scalar>
+class FaultEstimator {
+ public:
+  static constexpr int kMaxParams = 12;
+  using Vec = Vec4<Scalar>;
+  using ParamVec = Eigen::Matrix<Scalar, kMaxParams, 1>;
+  using ParamMat = Eigen::Matrix<Scalar, kMaxParams, kMaxParams>;
+  // Parameter layout: [0, 4) theta_alpha, 4 c, [5, 8) b (normalised), [8, 12) theta_beta.
+  static constexpr int kScale = 4;
+  static constexpr int kBias = 5;
+  static constexpr int kThetaBeta = 8;
+
+  /// @param mixer healthy M (mixer.hpp); its rows give the row references below.
+  /// Bad settings (non-finite, out of range) are replaced by the defaults and raise bad_params.
+  FaultEstimator(const VehicleParams<Scalar>& vehicle, const Mat4<Scalar>& mixer,
+                 const FaultEstimatorParams<Scalar>& params = {}) noexcept
+      : params_(params), mixer_(mixer) {
+    check_params(vehicle);
+    reset();
+  }
+
+  /// One sample. gyro and specific force of this instant, the squared speeds applied from
+  /// now until the next sample (post-saturation), dt since the previous sample, and the
+  /// allocation's status bits (for authority_exceeded / yaw_limited).
+  /// Non-finite input or a bad dt: nothing changes (Status::estimator_held or bad_dt).
+  Status update(const Vec3<Scalar>& gyro_rad_s, const Vec3<Scalar>& specific_force_mps2,
+                const Vec& applied_omega_sq, Scalar dt_s, Status allocation_status = Status::ok) noexcept {
+    return update_impl(gyro_rad_s, specific_force_mps2, applied_omega_sq, nullptr, dt_s, allocation_status);
+  }
+
+  /// The same with measured rotor speeds (ESC telemetry) of this instant [unit of rho].
+  Status update_measured(const Vec3<Scalar>& gyro_rad_s, const Vec3<Scalar>& specific_force_mps2,
+                         const Vec& applied_omega_sq, const Vec& measured_speed, Scalar dt_s,
+                         Status allocation_status = Status::ok) noexcept {
+    return update_impl(gyro_rad_s, specific_force_mps2, applied_omega_sq, &measured_speed, dt_s, allocation_status);
+  }
+
+  /// Healthy estimates, prior covariance, filters and detection cleared.
+  void reset() noexcept {
+    p_.setZero();
+    p_(kScale) = Scalar(1);
+    cov_.setZero();
+    prior_var_.setZero();
+    walk_var_.setZero();
+    const Scalar fp = params_.fault_prior_std * params_.fault_prior_std;
+    const Scalar fw = params_.fault_walk_std * params_.fault_walk_std;
+    for (int s = 0; s < 4; ++s) {
+      prior_var_(s) = fp;
+      walk_var_(s) = fw;
+      if (independent()) {
+        prior_var_(kThetaBeta + s) = fp;
+        walk_var_(kThetaBeta + s) = fw;
+      }
+    }
+    prior_var_(kScale) = params_.scale_prior_std * params_.scale_prior_std;
+    walk_var_(kScale) = params_.scale_walk_std * params_.scale_walk_std;
+    for (int i = 0; i < 3; ++i) {
+      prior_var_(kBias + i) = params_.bias_prior_std * params_.bias_prior_std;
+      walk_var_(kBias + i) = params_.bias_walk_std * params_.bias_walk_std;
+    }
+    for (int i = 0; i < kMaxParams; ++i) cov_(i, i) = prior_var_(i);
+    // Prior toward healthy: at take-off the faults start with a small variance, so what the
+    // model gets wrong from the start goes into the nuisances (docs/theory.md §9.4).
+    for (int i = 0; i < 4; ++i) {
+      cov_(i, i) = params_.fault_initial_std * params_.fault_initial_std;
+      if (independent()) cov_(kThetaBeta + i, kThetaBeta + i) = cov_(i, i);
+    }
+    filt_.setZero();
+    filt_rate_.setZero();
+    input_prev_.setZero();
+    speed_model_.setZero();
+    command_prev_.setZero();
+    started_ = false;
+    above_s_.setZero();
+    below_s_.setZero();
+    report_ = FaultReport<Scalar>{};
+    fill_report();
+  }
+
+  [[nodiscard]] const FaultReport<Scalar>& report() const noexcept { return report_; }
+  /// Raw parameter vector (layout above) and its covariance, for analysis.
+  [[nodiscard]] const ParamVec& parameters() const noexcept { return p_; }
+  [[nodiscard]] const ParamMat& covariance() const noexcept { return cov_; }
+  [[nodiscard]] Status status() const noexcept { return status_; }
+  [[nodiscard]] const FaultEstimatorParams<Scalar>& params() const noexcept { return params_; }
+  [[nodiscard]] bool independent() const noexcept { return params_.model == FaultModel::independent; }
+  [[nodiscard]] int parameter_count() const noexcept { return independent() ? 12 : 8; }
+  /// True once a sample has been accepted (filters initialised).
+  [[nodiscard]] bool started() const noexcept { return started_; }
+  /// Normalised innovation squared of the last accepted sample (4 rows, prior covariance).
+  [[nodiscard]] Scalar innovation_squared() const noexcept { return last_nis_; }
+
+  /// Filtered measured wrench rows (-m f_z, J omega_dot + omega x J omega) [N, N m].
+  [[nodiscard]] Vec measured_wrench() const noexcept {
+    Vec y;
+    y(0) = -mass_kg_ * filt_(kChanForce);
+    for (int i = 0; i < 3; ++i) {
+      y(1 + i) = inertia_kgm2_(i) * filt_rate_(kChanGyro + i) + filt_(kChanGyroscopic + i);
+    }
+    return y;
+  }
+  /// Filtered squared speeds the rotors had (same filter as measured_wrench).
+  [[nodiscard]] Vec filtered_omega_sq() const noexcept { return filt_.template segment<4>(kChanSpeed); }
+  /// Modelled filtered wrench for effectiveness (eta_alpha, eta_beta) with the estimated
+  /// nuisances: (c M_0 diag(eta_a) W_f, M_tau diag(eta) W_f + b) [N, N m].
+  [[nodiscard]] Vec model_wrench(const Vec& eta_alpha, const Vec& eta_beta) const noexcept {
+    const Vec wf = filtered_omega_sq();
+    const Vec wa = eta_alpha.cwiseProduct(wf);
+    Vec h;
+    h(0) = p_(kScale) * mixer_.row(0).dot(wa);
+    h(1) = mixer_.row(1).dot(wa) + p_(kBias) * row_ref_(1);
+    h(2) = mixer_.row(2).dot(wa) + p_(kBias + 1) * row_ref_(2);
+    h(3) = mixer_.row(3).dot(eta_beta.cwiseProduct(wf)) + p_(kBias + 2) * row_ref_(3);
+    return h;
+  }
+  /// References the rows are normalised by: m g for thrust, max_s |M_is| W_hover for torques.
+  [[nodiscard]] const Vec& row_reference() const noexcept { return row_ref_; }
+  /// Squared speed of hover with healthy rotors: m g / sum_s M_0s.
+  [[nodiscard]] Scalar hover_omega_sq() const noexcept { return hover_w_; }
+
+ private:
+  // Filter channels: gyro (3), gyroscopic term omega x J omega (3), W (4), f_z (1).
+  static constexpr int kChanGyro = 0;
+  static constexpr int kChanGyroscopic = 3;
+  static constexpr int kChanSpeed = 6;
+  static constexpr int kChanForce = 10;
+  static constexpr int kChannels = 11;
+  using ChanVec = Eigen::Matrix<Scalar, kChannels, 1>;
+
+  void check_params(const VehicleParams<Scalar>& vehicle) noexcept {
+    const FaultEstimatorParams<Scalar> d{};
+    auto positive = [this](Scalar& x, Scalar fallback) {
+      if (!(std::isfinite(x) && x > Scalar(0))) {
+        x = fallback;
+        status_ |= Status::bad_params;
+      }
+    };
+    auto non_negative = [this](Scalar& x, Scalar fallback) {
+      if (!(std::isfinite(x) && x >= Scalar(0))) {
+        x = fallback;
+        status_ |= Status::bad_params;
+      }
+    };
+    positive(params_.filter_natural_hz, d.filter_natural_hz);
+    positive(params_.filter_damping, d.filter_damping);
+    non_negative(params_.motor_time_constant_up_s, d.motor_time_constant_up_s);
+    non_negative(params_.motor_time_constant_down_s, d.motor_time_constant_down_s);
+    positive(params_.thrust_noise_std, d.thrust_noise_std);
+    positive(params_.torque_noise_std, d.torque_noise_std);
+    non_negative(params_.fault_prior_std, d.fault_prior_std);
+    non_negative(params_.fault_walk_std, d.fault_walk_std);
+    if (!(params_.fault_initial_std >= Scalar(0) && params_.fault_initial_std <= params_.fault_prior_std)) {
+      params_.fault_initial_std = params_.fault_prior_std < d.fault_initial_std ? params_.fault_prior_std
+                                                                                 : d.fault_initial_std;
+      status_ |= Status::bad_params;
+    }
+    non_negative(params_.scale_prior_std, d.scale_prior_std);
+    non_negative(params_.scale_walk_std, d.scale_walk_std);
+    non_negative(params_.bias_prior_std, d.bias_prior_std);
+    non_negative(params_.bias_walk_std, d.bias_walk_std);
+    positive(params_.coupling_std, d.coupling_std);
+    non_negative(params_.fault_jump_std, d.fault_jump_std);
+    positive(params_.jump_threshold, d.jump_threshold);
+    non_negative(params_.startup_s, d.startup_s);
+    positive(params_.max_dt_s, d.max_dt_s);
+    non_negative(params_.persistence_s, d.persistence_s);
+    non_negative(params_.bias_max, d.bias_max);
+    if (!(params_.theta_max > Scalar(0) && params_.theta_max < Scalar(1))) {
+      params_.theta_max = d.theta_max;
+      status_ |= Status::bad_params;
+    }
+    if (!(params_.scale_min > Scalar(0) && params_.scale_min <= Scalar(1) && params_.scale_max >= Scalar(1) &&
+          std::isfinite(params_.scale_max))) {
+      params_.scale_min = d.scale_min;
+      params_.scale_max = d.scale_max;
+      status_ |= Status::bad_params;
+    }
+    if (!(params_.release_threshold >= Scalar(0) && params_.release_threshold <= params_.detect_threshold &&
+          params_.detect_threshold <= params_.theta_max)) {
+      params_.release_threshold = d.release_threshold;
+      params_.detect_threshold = d.detect_threshold;
+      status_ |= Status::bad_params;
+    }
+    if (!(params_.min_confidence >= Scalar(0) && params_.min_confidence <= Scalar(1))) {
+      params_.min_confidence = d.min_confidence;
+      status_ |= Status::bad_params;
+    }
+    if (!(params_.loss_theta_fraction > Scalar(0) && params_.loss_theta_fraction <= Scalar(1))) {
+      params_.loss_theta_fraction = d.loss_theta_fraction;
+      status_ |= Status::bad_params;
+    }
+    if (!(params_.loss_speed_fraction >= Scalar(0) && params_.loss_speed_fraction < Scalar(1))) {
+      params_.loss_speed_fraction = d.loss_speed_fraction;
+      status_ |= Status::bad_params;
+    }
+    if (!all_finite(mixer_)) {
+      mixer_ = Mat4<Scalar>::Zero();
+      status_ |= Status::bad_params;
+    }
+    mass_kg_ = vehicle.mass_kg;
+    Scalar g = vehicle.gravity_mps2;
+    inertia_kgm2_ = Vec3<Scalar>(vehicle.inertia_kgm2[0], vehicle.inertia_kgm2[1], vehicle.inertia_kgm2[2]);
+    if (!(std::isfinite(mass_kg_) && mass_kg_ > Scalar(0) && std::isfinite(g) && g > Scalar(0) &&
+          all_finite(inertia_kgm2_) && inertia_kgm2_.minCoeff() > Scalar(0))) {
+      mass_kg_ = Scalar(1);
+      g = Constants<Scalar>::standard_gravity();
+      inertia_kgm2_.setConstant(Scalar(1e-3));
+      status_ |= Status::bad_params;
+    }
+    const Scalar thrust_sum = mixer_.row(0).sum();
+    hover_w_ = thrust_sum > Scalar(0) ? mass_kg_ * g / thrust_sum : Scalar(1);
+    row_ref_(0) = mass_kg_ * g;
+    for (int i = 1; i < 4; ++i) {
+      const Scalar r = mixer_.row(i).cwiseAbs().maxCoeff() * hover_w_;
+      row_ref_(i) = r > Scalar(0) ? r : Scalar(1);
+    }
+  }
+
+  // Trapezoidal discretisation of x'' = wn^2 (u - x) - 2 zeta wn x' for step h:
+  // s+ = Ad s + bd (u + u_prev), s = (x, x').
+  void cache_filter(Scalar h) noexcept {
+    if (h == cached_dt_) return;
+    cached_dt_ = h;
+    const Scalar wn = Scalar(2) * Constants<Scalar>::pi() * params_.filter_natural_hz;
+    const Scalar a21 = -wn * wn;
+    const Scalar a22 = Scalar(-2) * params_.filter_damping * wn;
+    const Scalar k = h / Scalar(2);
+    // L = I - k A = [1, -k; -k a21, 1 - k a22], R = I + k A.
+    const Scalar l11 = Scalar(1), l12 = -k, l21 = -k * a21, l22 = Scalar(1) - k * a22;
+    const Scalar det = l11 * l22 - l12 * l21;
+    const Scalar i11 = l22 / det, i12 = -l12 / det, i21 = -l21 / det, i22 = l11 / det;
+    const Scalar r11 = Scalar(1), r12 = k, r21 = k * a21, r22 = Scalar(1) + k * a22;
+    ad11_ = i11 * r11 + i12 * r21;
+    ad12_ = i11 * r12 + i12 * r22;
+    ad21_ = i21 * r11 + i22 * r21;
+    ad22_ = i21 * r12 + i22 * r22;
+    // B = (0, wn^2): bd = L^-1 B k
+    bd1_ = i12 * wn * wn * k;
+    bd2_ = i22 * wn * wn * k;
+    const Scalar tu = params_.motor_time_constant_up_s;
+    const Scalar td = params_.motor_time_constant_down_s;
+    gain_up_ = tu > Scalar(0) ? Scalar(1) - std::exp(-h / tu) : Scalar(1);
+    gain_down_ = td > Scalar(0) ? Scalar(1) - std::exp(-h / td) : Scalar(1);
+  }
+
+  Status update_impl(const Vec3<Scalar>& gyro, const Vec3<Scalar>& force, const Vec& applied, const Vec* measured,
+                     Scalar dt_s, Status allocation_status) noexcept {
+    if (!(dt_s > Scalar(0) && dt_s <= params_.max_dt_s)) return Status::bad_dt;  // NaN fails too
+    if (!all_finite(gyro) || !all_finite(force) || !all_finite(applied) ||
+        (measured != nullptr && !all_finite(*measured))) {
+      return Status::estimator_held;
+    }
+    cache_filter(dt_s);
+    Vec command;
+    for (int s = 0; s < 4; ++s) command(s) = std::sqrt(applied(s) > Scalar(0) ? applied(s) : Scalar(0));
+    // Speeds at this instant: the model driven by the command held over the last step.
+    // With a zero time constant the speed jumps to the held command at the start of the
+    // interval: the trapezoid then sees the held value at both ends (no half-sample delay).
+    Vec interval_start = speed_model_;
+    if (!started_) {
+      speed_model_ = command;
+    } else {
+      for (int s = 0; s < 4; ++s) {
+        const Scalar e = command_prev_(s) - speed_model_(s);
+        const Scalar gain = e > Scalar(0) ? gain_up_ : gain_down_;
+        if (gain >= Scalar(1)) interval_start(s) = command_prev_(s);
+        speed_model_(s) += gain * e;
+      }
+    }
+    command_prev_ = command;
+    Vec w = measured != nullptr ? measured->cwiseAbs2() : speed_model_.cwiseAbs2();
+    ChanVec u;
+    u.template segment<3>(kChanGyro) = gyro;
+    u.template segment<3>(kChanGyroscopic) = gyro.cross(inertia_kgm2_.cwiseProduct(gyro));
+    u.template segment<4>(kChanSpeed) = w;
+    u(kChanForce) = force.z();
+    if (!started_) {
+      filt_ = u;
+      filt_rate_.setZero();
+      input_prev_ = u;
+      started_ = true;
+    } else {
+      if (measured == nullptr) input_prev_.template segment<4>(kChanSpeed) = interval_start.cwiseAbs2();
+      const ChanVec sum = u + input_prev_;
+      const ChanVec x = filt_;
+      filt_ = ad11_ * x + ad12_ * filt_rate_ + bd1_ * sum;
+      filt_rate_ = ad21_ * x + ad22_ * filt_rate_ + bd2_ * sum;
+      input_prev_ = u;
+    }
+    estimate(dt_s);
+    report_.time_s += dt_s;
+    detect(measured, dt_s);
+    report_.authority_exceeded = has(allocation_status, Status::thrust_reduced | Status::roll_pitch_reduced);
+    report_.yaw_limited = has(allocation_status, Status::yaw_reduced);
+    return Status::ok;
+  }
+
+  // Scalar measurement y = h + H^T (p_true - p) + noise with variance r: one EKF row update
+  // over the first n parameters.
+  void row_update(const ParamVec& hrow, Scalar innovation, Scalar r, int n) noexcept {
+    ParamVec ph = ParamVec::Zero();
+    for (int i = 0; i < n; ++i) {
+      Scalar acc = Scalar(0);
+      for (int j = 0; j < n; ++j) acc += cov_(i, j) * hrow(j);
+      ph(i) = acc;
+    }
+    Scalar s = r;
+    for (int i = 0; i < n; ++i) s += hrow(i) * ph(i);
+    if (!(s > Scalar(0)) || !std::isfinite(s)) return;
+    const Scalar inv_s = Scalar(1) / s;
+    for (int i = 0; i < n; ++i) {
+      p_(i) += ph(i) * inv_s * innovation;
+      for (int j = 0; j < n; ++j) cov_(i, j) -= ph(i) * ph(j) * inv_s;
+    }
+  }
+
+  // Row `row` of the normalised model at the current p: Jacobian and innovation (y - h) / ref.
+  void model_row(int row, const Vec& y, ParamVec& hrow, Scalar& innovation) const noexcept {
+    const Vec wf = filtered_omega_sq();
+    const Vec eta_a = Vec::Ones() - p_.template head<4>();
+    const Vec eta_b = independent() ? Vec(Vec::Ones() - p_.template segment<4>(kThetaBeta)) : eta_a;
+    const Scalar inv_ref = Scalar(1) / row_ref_(row);
+    hrow.setZero();
+    const int theta_at = (row == 3 && independent()) ? kThetaBeta : 0;
+    const Scalar scale = row == 0 ? p_(kScale) : Scalar(1);
+    for (int s = 0; s < 4; ++s) hrow(theta_at + s) = -scale * mixer_(row, s) * wf(s) * inv_ref;
+    if (row == 0) {
+      hrow(kScale) = mixer_.row(0).dot(eta_a.cwiseProduct(wf)) * inv_ref;
+    } else {
+      hrow(kBias + row - 1) = Scalar(1);
+    }
+    innovation = (y(row) - model_wrench(eta_a, eta_b)(row)) * inv_ref;
+  }
+
+  void estimate(Scalar dt_s) noexcept {
+    const int n = parameter_count();
+    const bool walking = report_.time_s >= params_.startup_s;
+    for (int i = 0; i < n; ++i) {
+      if (walking || i == kScale || (i >= kBias && i < kBias + 3)) cov_(i, i) += walk_var_(i) * dt_s;
+    }
+    const Vec y = measured_wrench();
+    const Scalar r_thrust = params_.thrust_noise_std * params_.thrust_noise_std;
+    const Scalar r_torque = params_.torque_noise_std * params_.torque_noise_std;
+    // Abrupt faults: when the innovations are far outside what the covariance explains
+    // (normalised innovation squared above jump_threshold), the faults' variance is raised
+    // by the jump variance, so the jump is attributed to the rotors and not to the slow
+    // nuisances (docs/theory.md §9.4).
+    Scalar nis = Scalar(0);
+    ParamVec hrow;
+    Scalar innovation = Scalar(0);
+    for (int row = 0; row < 4; ++row) {
+      model_row(row, y, hrow, innovation);
+      const Scalar s = hrow.head(n).dot(cov_.topLeftCorner(n, n) * hrow.head(n)) + (row == 0 ? r_thrust : r_torque);
+      nis += innovation * innovation / s;
+    }
+    last_nis_ = nis;
+    // Start-up: what the model gets wrong from take-off is the nuisances' (no jumps, no walk).
+    const bool settled = report_.time_s >= params_.startup_s;
+    if (settled && nis > params_.jump_threshold) {
+      const Scalar jump = params_.fault_jump_std * params_.fault_jump_std;
+      for (int s = 0; s < 4; ++s) {
+        cov_(s, s) += jump;
+        if (independent()) cov_(kThetaBeta + s, kThetaBeta + s) += jump;
+      }
+    }
+    for (int row = 0; row < 4; ++row) {
+      model_row(row, y, hrow, innovation);
+      row_update(hrow, innovation, row == 0 ? r_thrust : r_torque, n);
+    }
+    if (independent()) {
+      const Scalar rc = params_.coupling_std * params_.coupling_std;
+      for (int s = 0; s < 4; ++s) {
+        hrow.setZero();
+        hrow(kThetaBeta + s) = Scalar(1);
+        hrow(s) = Scalar(-1);
+        row_update(hrow, -(p_(kThetaBeta + s) - p_(s)), rc, n);
+      }
+    }
+    project(n);
+  }
+
+  // Parameters into the box (the faults into [-theta_max, theta_max]: a filter clamped at the
+  // healthy bound would believe a value the data contradict and turn inconsistent; the
+  // report projects onto Theta); each variance capped at its prior (row and column scaled, which
+  // keeps P positive semi-definite); symmetry restored.
+  void project(int n) noexcept {
+    for (int s = 0; s < 4; ++s) {
+      p_(s) = clamp(p_(s), -params_.theta_max, params_.theta_max);
+      p_(kThetaBeta + s) = independent() ? clamp(p_(kThetaBeta + s), -params_.theta_max, params_.theta_max) : p_(s);
+    }
+    p_(kScale) = clamp(p_(kScale), params_.scale_min, params_.scale_max);
+    for (int i = 0; i < 3; ++i) p_(kBias + i) = clamp(p_(kBias + i), -params_.bias_max, params_.bias_max);
+    for (int i = 0; i < n; ++i) {
+      const Scalar v = cov_(i, i);
+      if (!(v >= Scalar(0))) {
+        cov_.row(i).setZero();
+        cov_.col(i).setZero();
+      } else if (v > prior_var_(i)) {
+        const Scalar f = std::sqrt(prior_var_(i) / v);
+        cov_.row(i) *= f;
+        cov_.col(i) *= f;
+      }
+    }
+    for (int i = 0; i < n; ++i) {
+      for (int j = i + 1; j < n; ++j) {
+        const Scalar m = Scalar(0.5) * (cov_(i, j) + cov_(j, i));
+        cov_(i, j) = m;
+        cov_(j, i) = m;
+      }
+    }
+  }
+
+  [[nodiscard]] Scalar confidence_of(int i) const noexcept {
+    if (!(prior_var_(i) > Scalar(0))) return Scalar(1);
+    const Scalar ratio = cov_(i, i) / prior_var_(i);
+    return clamp(Scalar(1) - std::sqrt(clamp(ratio, Scalar(0), Scalar(1))), Scalar(0), Scalar(1));
+  }
+
+  void fill_report() noexcept {
+    for (int s = 0; s < 4; ++s) {
+      report_.theta(s) = clamp(p_(s), Scalar(0), params_.theta_max);
+      report_.theta_drag(s) = independent() ? clamp(p_(kThetaBeta + s), Scalar(0), params_.theta_max) : report_.theta(s);
+    }
+    for (int s = 0; s < 4; ++s) {
+      report_.confidence(s) = confidence_of(s);
+      report_.confidence_drag(s) = independent() ? confidence_of(kThetaBeta + s) : report_.confidence(s);
+    }
+    report_.thrust_scale = p_(kScale);
+    for (int i = 0; i < 3; ++i) report_.torque_bias_nm(i) = p_(kBias + i) * row_ref_(1 + i);
+  }
+
+  void detect(const Vec* measured, Scalar dt_s) noexcept {
+    fill_report();
+    std::uint8_t low = 0u;
+    std::uint8_t loss = 0u;
+    for (int s = 0; s < 4; ++s) {
+      const auto bit = static_cast<std::uint8_t>(1u << static_cast<unsigned>(s));
+      const Scalar th = report_.theta(s);
+      const bool confident = report_.confidence(s) >= params_.min_confidence;
+      if (report_.confidence_drag(s) < params_.min_confidence || !confident) low = static_cast<std::uint8_t>(low | bit);
+      above_s_(s) = (th >= params_.detect_threshold && confident) ? above_s_(s) + dt_s : Scalar(0);
+      below_s_(s) = th < params_.release_threshold ? below_s_(s) + dt_s : Scalar(0);
+      const bool was = (report_.detected & bit) != 0u;
+      if (!was && above_s_(s) >= params_.persistence_s) {
+        report_.detected = static_cast<std::uint8_t>(report_.detected | bit);
+        report_.detect_time_s(s) = report_.time_s;
+      } else if (was && below_s_(s) >= params_.persistence_s) {
+        report_.detected = static_cast<std::uint8_t>(report_.detected & ~bit);
+      }
+      bool lost = th >= params_.loss_theta_fraction * params_.theta_max;
+      if (measured != nullptr) {
+        const Scalar modelled = speed_model_(s);
+        lost = lost || (modelled > Scalar(0) && std::abs((*measured)(s)) < params_.loss_speed_fraction * modelled);
+      }
+      if (lost) loss = static_cast<std::uint8_t>(loss | bit);
+    }
+    report_.low_confidence = low;
+    report_.complete_loss = loss;
+  }
+
+  FaultEstimatorParams<Scalar> params_;
+  Mat4<Scalar> mixer_;
+  Vec3<Scalar> inertia_kgm2_ = Vec3<Scalar>::Ones();
+  Scalar mass_kg_ = Scalar(1);
+  Scalar hover_w_ = Scalar(1);
+  Vec row_ref_ = Vec::Ones();
+  ParamVec p_;
+  ParamMat cov_;
+  ParamVec prior_var_;
+  ParamVec walk_var_;
+  ChanVec filt_;
+  ChanVec filt_rate_;
+  ChanVec input_prev_;
+  Vec speed_model_;
+  Vec command_prev_;
+  Vec above_s_;
+  Vec below_s_;
+  FaultReport<Scalar> report_;
+  Scalar cached_dt_ = Scalar(-1);
+  Scalar last_nis_ = Scalar(0);
+  Scalar ad11_{}, ad12_{}, ad21_{}, ad22_{}, bd1_{}, bd2_{};
+  Scalar gain_up_ = Scalar(1);
+  Scalar gain_down_ = Scalar(1);
+  Status status_ = Status::ok;
+  bool started_ = false;
+};
+
+using FaultEstimatorf = FaultEstimator<float>;
+using FaultEstimatord = FaultEstimator<double>;
+
+}  // namespace quadftc

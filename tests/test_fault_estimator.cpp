@@ -1,0 +1,314 @@
+// Tests of fault_estimator.hpp: the synchronised filter's derivative against the analytic
+// derivative of a filtered sinusoid, the filtered regressor against a numerically integrated
+// rigid body (sim::RigidBody) with known faults, recovery of the faults and nuisances from an
+// open-loop excitation, detection timing and hysteresis, the independent model's confidence,
+// complete loss from telemetry, no heap use, and bad input.
+
+#include "quadftc/fault_estimator.hpp"
+
+#include <cmath>
+#include <complex>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+
+#include "quadftc/mixer.hpp"
+#include "quadftc/presets.hpp"
+#include "quadftc/sim/rigid_body.hpp"
+#include "test_support.hpp"
+
+namespace {
+
+using quadftc::FaultEstimator;
+using quadftc::FaultEstimatorParams;
+using quadftc::FaultModel;
+using quadftc::Mat4;
+using quadftc::Status;
+using quadftc::Vec3;
+using quadftc::Vec4;
+using quadftc::VehicleParams;
+using quadftc::test::per_type;
+
+template <typename S>
+class FaultEstimatorTest : public ::testing::Test {
+ protected:
+  VehicleParams<S> vehicle = quadftc::presets::paper_testbed<S>();
+  Mat4<S> M = quadftc::plus_mixer(vehicle);
+
+  static FaultEstimatorParams<S> no_lag() {
+    FaultEstimatorParams<S> p;
+    p.motor_time_constant_up_s = S(0);
+    p.motor_time_constant_down_s = S(0);
+    return p;
+  }
+
+  // Open-loop excitation of a free rigid body (true mass mass_true_kg) with true effectiveness
+  // eta (coupled) from t = fault_time_s, torque bias b: trimmed hover speeds plus sinusoids of
+  // `amplitude` x hover squared speed at four frequencies, zero-order held at 1 kHz; the
+  // estimator sees the exact gyro and specific force and the held squared speeds.
+  struct Flight {
+    S mass_true_kg;
+    Vec4<S> eta;
+    Vec3<S> bias_nm;
+    S fault_time_s;
+    S amplitude;
+  };
+  template <class OnStep>
+  void fly(FaultEstimator<S>& est, const Flight& f, S duration_s, const OnStep& on_step) {
+    const quadftc::sim::RigidBody<S> body(quadftc::sim::RigidBodyParams<S>{
+        f.mass_true_kg, Vec3<S>(vehicle.inertia_kgm2[0], vehicle.inertia_kgm2[1], vehicle.inertia_kgm2[2]),
+        vehicle.gravity_mps2});
+    quadftc::sim::RigidBodyState<S> x;
+    x.attitude = quadftc::Quat<S>::Identity();
+    const S dt = S(1e-3);
+    const S w_hover = f.mass_true_kg * vehicle.gravity_mps2 / (S(4) * vehicle.thrust_coeff);
+    const S freq_hz[4] = {S(1.1), S(1.7), S(2.3), S(3.1)};
+    const int steps = static_cast<int>(duration_s / dt + S(0.5));
+    Vec4<S> held = Vec4<S>::Constant(w_hover);
+    for (int k = 0; k < steps; ++k) {
+      const S t = S(k) * dt;
+      const Vec4<S> eta = t >= f.fault_time_s ? f.eta : Vec4<S>::Ones();
+      const Mat4<S> b = quadftc::faulted_effectiveness<S, 4>(M, eta, eta);
+      Vec4<S> trim_w;
+      trim_w << f.mass_true_kg * vehicle.gravity_mps2, -f.bias_nm;
+      Vec4<S> w_cmd = b.inverse() * trim_w;
+      for (int s = 0; s < 4; ++s) {
+        w_cmd(s) += f.amplitude * w_hover * std::sin(S(2) * quadftc::Constants<S>::pi() * freq_hz[s] * t);
+      }
+      Vec4<S> wrench = b * held;
+      wrench.template tail<3>() += f.bias_nm;
+      // The instant t: gyro and specific force from the speeds held over the last step.
+      const Vec3<S> force = body.specific_force_body(x, wrench);
+      const Status st = est.update(x.body_rate_rad_s, force, w_cmd, dt);
+      EXPECT_EQ(st, Status::ok);
+      on_step(t, x, wrench, held);
+      held = w_cmd;
+      Vec4<S> next = b * held;
+      next.template tail<3>() += f.bias_nm;
+      for (int i = 0; i < 4; ++i) x = body.step(x, next, next, dt / S(4));
+    }
+  }
+};
+TYPED_TEST_SUITE(FaultEstimatorTest, quadftc::test::Scalars, quadftc::test::ScalarNames);
+
+// Steady-state response to omega_x = A sin(w t): the derivative state equals
+// A w |H(jw)| cos(w t + arg H(jw)), H(s) = wn^2 / (s^2 + 2 zeta wn s + wn^2).
+TYPED_TEST(FaultEstimatorTest, FilterDerivativeMatchesAnalyticDerivative) {
+  using S = TypeParam;
+  FaultEstimatorParams<S> p = this->no_lag();
+  p.filter_natural_hz = S(15);
+  FaultEstimator<S> est(this->vehicle, this->M, p);
+  const double w = 2.0 * 3.14159265358979323846 * 3.0;
+  const double amp = 2.0;
+  const double wn = 2.0 * 3.14159265358979323846 * 15.0;
+  const double zeta = static_cast<double>(p.filter_damping);
+  const std::complex<double> jw(0.0, w);
+  const std::complex<double> h = wn * wn / (jw * jw + 2.0 * zeta * wn * jw + wn * wn);
+  const S dt = S(1e-3);
+  double worst = 0.0;
+  for (int k = 0; k <= 3000; ++k) {
+    const double t = static_cast<double>(k) * 1e-3;
+    const Vec3<S> gyro(static_cast<S>(amp * std::sin(w * t)), S(0), S(0));
+    ASSERT_EQ(est.update(gyro, Vec3<S>(S(0), S(0), S(-9.8)), Vec4<S>::Constant(S(1.45e8)), dt), Status::ok);
+    if (k < 1000) continue;  // start-up transient gone (decay time 1 / (zeta wn) = 15 ms)
+    const double rate = static_cast<double>(est.measured_wrench()(1)) / static_cast<double>(this->vehicle.inertia_kgm2[0]);
+    const double expected = amp * w * std::abs(h) * std::cos(w * t + std::arg(h));
+    worst = std::max(worst, std::abs(rate - expected));
+  }
+  std::printf("filter derivative: worst error %.3g rad/s^2 of amplitude %.3g\n", worst, amp * w * std::abs(h));
+  EXPECT_LT(worst, static_cast<double>(per_type<S>(2e-3, 5e-4)) * amp * w);
+}
+
+// With the true effectiveness the filtered model reproduces the filtered rigid-body wrench
+// (gyroscopic term included) up to the sample-and-hold error; the healthy model does not.
+TYPED_TEST(FaultEstimatorTest, RegressorMatchesRigidBody) {
+  using S = TypeParam;
+  FaultEstimatorParams<S> p = this->no_lag();
+  p.scale_prior_std = S(0);  // nuisances known: c = 1, b = 0
+  p.bias_prior_std = S(0);
+  p.fault_prior_std = S(0);  // and the estimate held at healthy: a pure model check
+  p.fault_initial_std = S(0);
+  p.scale_walk_std = S(0);
+  p.bias_walk_std = S(0);
+  p.fault_walk_std = S(0);
+  p.fault_jump_std = S(0);
+  FaultEstimator<S> est(this->vehicle, this->M, p);
+  const Vec4<S> eta(S(0.8), S(1), S(0.9), S(1));
+  typename TestFixture::Flight f{this->vehicle.mass_kg, eta, Vec3<S>::Zero(), S(0), S(0.1)};
+  S worst_true = S(0), worst_healthy = S(0);
+  this->fly(est, f, S(2), [&](S t, const auto&, const Vec4<S>&, const Vec4<S>&) {
+    if (t < S(0.2)) return;
+    const Vec4<S> y = est.measured_wrench();
+    const Vec4<S> e_true = (y - est.model_wrench(eta, eta)).cwiseQuotient(est.row_reference());
+    const Vec4<S> e_healthy = (y - est.model_wrench(Vec4<S>::Ones(), Vec4<S>::Ones())).cwiseQuotient(est.row_reference());
+    worst_true = std::max(worst_true, e_true.cwiseAbs().maxCoeff());
+    worst_healthy = std::max(worst_healthy, e_healthy.cwiseAbs().maxCoeff());
+  });
+  std::printf("normalised model error: true eta %.3g, healthy %.3g\n", static_cast<double>(worst_true),
+              static_cast<double>(worst_healthy));
+  EXPECT_LT(worst_true, S(2e-3));
+  EXPECT_GT(worst_healthy, S(0.1));
+}
+
+// Mass error and CG-offset torque from take-off, faults on two rotors from 1 s, with a rich
+// excitation: at one operating point fault and nuisances are interchangeable; the excitation
+// and the time structure separate them. Exact data: exact recovery.
+TYPED_TEST(FaultEstimatorTest, RecoversFaultsAndNuisancesFromExcitation) {
+  using S = TypeParam;
+  FaultEstimator<S> est(this->vehicle, this->M, this->no_lag());
+  const Vec4<S> eta(S(0.8), S(1), S(1), S(0.85));
+  const S mass_true = S(1.2) * this->vehicle.mass_kg;
+  const Vec3<S> bias(S(0.004), S(-0.003), S(0.0005));
+  typename TestFixture::Flight f{mass_true, eta, bias, S(1), S(0.15)};
+  this->fly(est, f, S(20), [&](S t, const auto&, const Vec4<S>&, const Vec4<S>&) {
+    const auto& q = est.report();
+    if (std::getenv("FE_DEBUG") && static_cast<int>(t * S(1000)) % 500 == 0)
+      std::printf("t %.3f th %.4f %.4f %.4f %.4f c %.4f b %.4f nis %.3g\n", double(t), double(q.theta(0)),
+                  double(q.theta(1)), double(q.theta(2)), double(q.theta(3)), double(q.thrust_scale),
+                  double(q.torque_bias_nm(0)), double(est.innovation_squared()));
+  });
+  const auto& r = est.report();
+  std::printf("theta %.4f %.4f %.4f %.4f, c %.4f, b %.5f %.5f %.5f\n", static_cast<double>(r.theta(0)),
+              static_cast<double>(r.theta(1)), static_cast<double>(r.theta(2)), static_cast<double>(r.theta(3)),
+              static_cast<double>(r.thrust_scale), static_cast<double>(r.torque_bias_nm(0)),
+              static_cast<double>(r.torque_bias_nm(1)), static_cast<double>(r.torque_bias_nm(2)));
+  for (int s = 0; s < 4; ++s) EXPECT_NEAR(r.theta(s), S(1) - eta(s), S(0.01)) << s;
+  EXPECT_NEAR(r.thrust_scale, this->vehicle.mass_kg / mass_true, S(0.01));
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(r.torque_bias_nm(i), bias(i), S(6e-4)) << i;  // 0.6 % of the row reference
+  EXPECT_EQ(r.detected, 0x9u);  // rotors 1 and 4
+}
+
+// Nuisances from take-off, a step fault at 3 s: the time structure attributes the step to the
+// rotor within a few filter time constants; detection within 100 ms, no other rotor.
+TYPED_TEST(FaultEstimatorTest, StepFaultDetectedOnTheRightRotor) {
+  using S = TypeParam;
+  for (int rotor = 0; rotor < 4; ++rotor) {
+    FaultEstimator<S> est(this->vehicle, this->M, this->no_lag());
+    Vec4<S> eta = Vec4<S>::Ones();
+    eta(rotor) = S(0.8);
+    const S onset = S(3);
+    typename TestFixture::Flight f{S(1.3) * this->vehicle.mass_kg, eta, Vec3<S>(S(0.003), S(0.002), S(0)), onset,
+                                   S(0.02)};
+    S within = std::numeric_limits<S>::infinity();
+    S max_healthy = S(0);
+    bool early_detection = false;
+    this->fly(est, f, S(4), [&](S t, const auto&, const Vec4<S>&, const Vec4<S>&) {
+      const auto& r = est.report();
+      for (int s = 0; s < 4; ++s) {
+        if (s != rotor && t > S(0.2)) max_healthy = std::max(max_healthy, r.theta(s));
+      }
+      if (t < onset && r.detected != 0u) early_detection = true;
+      if (std::getenv("FE_DEBUG") && rotor == 0 && (static_cast<int>(t * S(1000)) % 100 == 0 || t < S(0.005)))
+        std::printf("t %.3f th %.4f %.4f %.4f %.4f c %.4f conf %.3f\n", double(t), double(r.theta(0)), double(r.theta(1)),
+                    double(r.theta(2)), double(r.theta(3)), double(r.thrust_scale), double(r.confidence(0)));
+      if (t >= onset && std::abs(r.theta(rotor) - S(0.2)) <= S(0.03) && !(within < S(1e9))) within = t - onset;
+    });
+    const auto& r = est.report();
+    std::printf("rotor %d: within 0.03 after %.3f s, detected at +%.3f s, max healthy %.4f\n", rotor + 1,
+                static_cast<double>(within), static_cast<double>(r.detect_time_s(rotor) - onset),
+                static_cast<double>(max_healthy));
+    EXPECT_FALSE(early_detection);
+    EXPECT_EQ(r.detected, 1u << rotor);
+    EXPECT_LE(r.detect_time_s(rotor) - onset, S(0.1));
+    EXPECT_LE(within, S(0.2));
+    EXPECT_LE(max_healthy, S(0.03));
+    EXPECT_NEAR(r.theta(rotor), S(0.2), S(0.03));
+  }
+}
+
+// The independent model: a drag-only fault on rotor 1 with roll/pitch excitation: the thrust
+// parts stay healthy; the drag parts of rotors 1 and 3 (same spin) cannot be told apart by the
+// yaw row alone, so they are regularised toward the (healthy) coupled values and reported
+// with lower confidence than the thrust parts.
+TYPED_TEST(FaultEstimatorTest, IndependentModelReportsUnseenDragAsLowConfidence) {
+  using S = TypeParam;
+  FaultEstimatorParams<S> p = this->no_lag();
+  p.model = FaultModel::independent;
+  FaultEstimator<S> est(this->vehicle, this->M, p);
+  EXPECT_EQ(est.parameter_count(), 12);
+  typename TestFixture::Flight f{this->vehicle.mass_kg, Vec4<S>::Ones(), Vec3<S>::Zero(), S(0), S(0.05)};
+  this->fly(est, f, S(3), [](S, const auto&, const Vec4<S>&, const Vec4<S>&) {});
+  const auto& r = est.report();
+  for (int s = 0; s < 4; ++s) {
+    EXPECT_LT(r.theta(s), S(0.01));
+    EXPECT_LT(r.theta_drag(s), S(0.01));
+    EXPECT_LT(r.confidence_drag(s), r.confidence(s)) << s;
+  }
+  std::printf("confidence thrust %.3f, drag %.3f\n", static_cast<double>(r.confidence(0)),
+              static_cast<double>(r.confidence_drag(0)));
+  EXPECT_GT(r.confidence.minCoeff(), S(0.9));
+}
+
+// Measured speed ~0 while commanded: complete loss flagged from telemetry at once.
+TYPED_TEST(FaultEstimatorTest, TelemetryFlagsCompleteLoss) {
+  using S = TypeParam;
+  FaultEstimator<S> est(this->vehicle, this->M);
+  const Vec4<S> w = Vec4<S>::Constant(est.hover_omega_sq());
+  const Vec3<S> f(S(0), S(0), -this->vehicle.gravity_mps2);
+  Vec4<S> speed = w.cwiseSqrt();
+  for (int k = 0; k < 10; ++k) ASSERT_EQ(est.update_measured(Vec3<S>::Zero(), f, w, speed, S(1e-3)), Status::ok);
+  EXPECT_EQ(est.report().complete_loss, 0u);
+  speed(2) = S(0);
+  (void)est.update_measured(Vec3<S>::Zero(), f, w, speed, S(1e-3));
+  EXPECT_EQ(est.report().complete_loss, 1u << 2);
+  // Allocation reports a thrust shortfall: authority exceeded.
+  (void)est.update_measured(Vec3<S>::Zero(), f, w, speed, S(1e-3), Status::thrust_reduced | Status::yaw_reduced);
+  EXPECT_TRUE(est.report().authority_exceeded);
+  EXPECT_TRUE(est.report().yaw_limited);
+}
+
+TYPED_TEST(FaultEstimatorTest, BadInputHoldsState) {
+  using S = TypeParam;
+  FaultEstimator<S> est(this->vehicle, this->M);
+  EXPECT_EQ(est.status(), Status::ok);
+  const Vec4<S> w = Vec4<S>::Constant(est.hover_omega_sq());
+  const Vec3<S> f(S(0), S(0), -this->vehicle.gravity_mps2);
+  for (int k = 0; k < 50; ++k) ASSERT_EQ(est.update(Vec3<S>(S(0.1), S(0), S(0)), f, S(0.9) * w, S(1e-3)), Status::ok);
+  const auto before = est.parameters();
+  const auto cov = est.covariance();
+  const S nan = std::numeric_limits<S>::quiet_NaN();
+  const S inf = std::numeric_limits<S>::infinity();
+  EXPECT_EQ(est.update(Vec3<S>(nan, S(0), S(0)), f, w, S(1e-3)), Status::estimator_held);
+  EXPECT_EQ(est.update(Vec3<S>::Zero(), Vec3<S>(S(0), inf, S(0)), w, S(1e-3)), Status::estimator_held);
+  EXPECT_EQ(est.update(Vec3<S>::Zero(), f, Vec4<S>(nan, S(1), S(1), S(1)), S(1e-3)), Status::estimator_held);
+  EXPECT_EQ(est.update_measured(Vec3<S>::Zero(), f, w, Vec4<S>::Constant(nan), S(1e-3)), Status::estimator_held);
+  EXPECT_EQ(est.update(Vec3<S>::Zero(), f, w, S(0)), Status::bad_dt);
+  EXPECT_EQ(est.update(Vec3<S>::Zero(), f, w, S(-1e-3)), Status::bad_dt);
+  EXPECT_EQ(est.update(Vec3<S>::Zero(), f, w, nan), Status::bad_dt);
+  EXPECT_EQ(est.update(Vec3<S>::Zero(), f, w, S(1)), Status::bad_dt);
+  EXPECT_EQ(est.parameters(), before);
+  EXPECT_EQ(est.covariance(), cov);
+  const auto& r = est.report();
+  EXPECT_TRUE(quadftc::all_finite(r.theta) && quadftc::all_finite(r.confidence) && std::isfinite(r.thrust_scale) &&
+              quadftc::all_finite(r.torque_bias_nm) && quadftc::all_finite(r.detect_time_s));
+  // Huge but finite speeds: outputs stay finite and in the box.
+  (void)est.update(Vec3<S>::Zero(), f, Vec4<S>::Constant(S(1e30)), S(1e-3));
+  (void)est.update(Vec3<S>::Zero(), f, Vec4<S>::Constant(S(0)), S(1e-3));
+  EXPECT_TRUE(quadftc::all_finite(est.parameters()));
+  EXPECT_GE(est.report().theta.minCoeff(), S(0));
+  EXPECT_LE(est.report().theta.maxCoeff(), est.params().theta_max);
+  // Bad settings are replaced and reported.
+  FaultEstimatorParams<S> bad;
+  bad.filter_natural_hz = nan;
+  bad.theta_max = S(1);
+  FaultEstimator<S> rejected(this->vehicle, this->M, bad);
+  EXPECT_EQ(rejected.status(), Status::bad_params);
+  EXPECT_EQ(rejected.params().theta_max, FaultEstimatorParams<S>{}.theta_max);
+}
+
+TYPED_TEST(FaultEstimatorTest, NoHeapUse) {
+  using S = TypeParam;
+  FaultEstimatorParams<S> p;
+  p.model = FaultModel::independent;
+  FaultEstimator<S> est(this->vehicle, this->M, p);
+  const Vec4<S> w = Vec4<S>::Constant(est.hover_omega_sq());
+  const Vec3<S> f(S(0), S(0), -this->vehicle.gravity_mps2);
+  quadftc::test::NoHeap guard;
+  for (int k = 0; k < 5; ++k) (void)est.update(Vec3<S>(S(0.1), S(0.2), S(0)), f, w, S(1e-3));
+  (void)est.update_measured(Vec3<S>::Zero(), f, w, w.cwiseSqrt(), S(1e-3));
+  const Vec4<S> h = est.model_wrench(Vec4<S>::Ones(), Vec4<S>::Ones());
+  EXPECT_TRUE(quadftc::all_finite(h));
+  EXPECT_EQ(guard.allocations(), 0u);
+}
+
+}  // namespace
