@@ -50,6 +50,7 @@ class AdaptiveFtcTest : public ::testing::Test {
     BacksteppingOptions<S> o;
     o.mode = mode;
     AdaptiveOptions<S> ao;
+    ao.method = quadftc::AdaptationMethod::gradient;  // the paper's law, eqs. (29)-(30)
     ao.saturation = policy;
     return AdaptiveFtc<S>(vehicle, quadftc::presets::tuned_gains<S>(), a, M, o, ao);
   }

@@ -30,6 +30,7 @@
 #include <cstdint>
 
 #include "quadftc/backstepping.hpp"
+#include "quadftc/fault_estimator.hpp"
 #include "quadftc/mixer.hpp"
 #include "quadftc/params.hpp"
 #include "quadftc/presets.hpp"
@@ -40,12 +41,26 @@
 namespace quadftc {
 
 /// What adapt() does with the estimates of a rotor the allocation reports saturated.
-enum class SaturationPolicy : std::uint8_t { freeze_saturated, keep_learning };
+/// prediction_only: drop the tracking term of that rotor, keep the prediction-error term
+/// (which uses the applied speeds and is blind to the saturation drift); for the gradient
+/// method this is freeze_saturated.
+enum class SaturationPolicy : std::uint8_t { freeze_saturated, keep_learning, prediction_only };
+
+/// gradient: the paper's tracking-error law, eqs. (29)-(30). composite: that law plus the
+/// gradient of the estimator's filtered prediction error, with the faults coupled
+/// (theta_kappa_hat = theta_rho_hat) when the estimator's model is coupled, and the
+/// estimated torque bias fed forward (docs/theory.md §9.6).
+enum class AdaptationMethod : std::uint8_t { gradient, composite };
 
 /// Options of the adaptation that are not gains.
 template <typename Scalar>
 struct AdaptiveOptions {
-  SaturationPolicy saturation = SaturationPolicy::freeze_saturated;
+  AdaptationMethod method = AdaptationMethod::composite;
+  SaturationPolicy saturation = SaturationPolicy::prediction_only;
+  /// Composite: rate of the slowest prediction-error mode at hover [1/s] (docs/theory.md §9.6).
+  Scalar prediction_rate_per_s = Scalar(20);
+  /// The estimator fed by observe() (FaultReport; composite: the prediction error).
+  FaultEstimatorParams<Scalar> estimator{};
   /// Longest accepted adaptation step [s]; longer, non-positive or non-finite: no update, bad_dt.
   Scalar max_dt_s = Scalar(0.1);
 };
@@ -69,7 +84,7 @@ class AdaptiveFtc {
               const AdaptationGains<Scalar>& adaptation, const Mat4<Scalar>& mixer,
               const BacksteppingOptions<Scalar>& law_options = {},
               const AdaptiveOptions<Scalar>& options = {}) noexcept
-      : law_(vehicle, gains, law_options), mixer_(mixer), options_(options) {
+      : law_(vehicle, gains, law_options), mixer_(mixer), options_(options), estimator_(vehicle, mixer, options.estimator) {
     if (!all_finite(mixer_)) {
       mixer_.setZero();
       status_ |= Status::bad_params;
@@ -91,14 +106,39 @@ class AdaptiveFtc {
       options_.max_dt_s = AdaptiveOptions<Scalar>{}.max_dt_s;
       status_ |= Status::bad_params;
     }
+    if (!(options_.prediction_rate_per_s >= Scalar(0) && std::isfinite(options_.prediction_rate_per_s))) {
+      options_.prediction_rate_per_s = AdaptiveOptions<Scalar>{}.prediction_rate_per_s;
+      status_ |= Status::bad_params;
+    }
+    status_ |= estimator_.status();
+    const Scalar sigma_max = sigma_rho_.maxCoeff();
+    prediction_weight_ = sigma_max > Scalar(0) ? options_.prediction_rate_per_s / (Scalar(2) * sigma_max) : Scalar(0);
+    const Scalar sigma_kappa_max = sigma_kappa_.maxCoeff();
+    prediction_weight_yaw_ =
+        sigma_kappa_max > Scalar(0) ? options_.prediction_rate_per_s / (Scalar(4) * sigma_kappa_max) : Scalar(0);
     reset();
   }
 
+  /// One IMU sample for the estimator: gyro, specific force, the squared speeds applied this
+  /// step, dt, the allocation's status. Call before adapt() in the same step (AttitudeLoop does).
+  Status observe(const Vec3<Scalar>& gyro_rad_s, const Vec3<Scalar>& specific_force_mps2, const Vec& applied_omega_sq,
+                 Scalar dt_s, Status allocation_status = Status::ok) noexcept {
+    return estimator_.update(gyro_rad_s, specific_force_mps2, applied_omega_sq, dt_s, allocation_status);
+  }
+  [[nodiscard]] const FaultReport<Scalar>& fault_report() const noexcept { return estimator_.report(); }
+  [[nodiscard]] const FaultEstimator<Scalar>& estimator() const noexcept { return estimator_; }
+  [[nodiscard]] bool composite() const noexcept { return options_.method == AdaptationMethod::composite; }
+  /// Composite with a coupled estimator: one fault per rotor, theta_kappa_hat = theta_rho_hat.
+  [[nodiscard]] bool coupled() const noexcept { return composite() && !estimator_.independent(); }
+
   /// The wrench demand of the nominal law (eqs. 25-26); the fault enters through B_hat.
   /// @note Eq. (28): Omega_bar = (g2 B_hat)^-1 v = allocate(B_hat, g2^-1 v).
+  /// Composite: the estimated torque bias is subtracted (disturbance feed-forward).
   [[nodiscard]] LawOutput<Scalar> compute(const VehicleState<Scalar>& state,
                                           const Setpoint<Scalar>& setpoint) noexcept {
-    return law_.compute(state, setpoint);
+    LawOutput<Scalar> out = law_.compute(state, setpoint);
+    if (composite() && estimator_.started()) out.wrench.template tail<3>() -= estimator_.report().torque_bias_nm;
+    return out;
   }
 
   /// B_hat = B(1 - theta_rho_hat, 1 - theta_kappa_hat), the effectiveness to allocate with.
@@ -122,16 +162,49 @@ class AdaptiveFtc {
     const Vec zg = out.z.cwiseProduct(out.g2);
     const Vec reg_rho = (zg.template head<3>().transpose() * mixer_.template topRows<3>()).transpose();
     const Vec reg_kappa = zg(3) * mixer_.row(3).transpose();
-    Vec rate_rho = -sigma_rho_.cwiseProduct(reg_rho).cwiseProduct(omega_sq);
-    Vec rate_kappa = -sigma_kappa_.cwiseProduct(reg_kappa).cwiseProduct(omega_sq);
-
+    Vec track_rho = reg_rho.cwiseProduct(omega_sq);
+    Vec track_kappa = reg_kappa.cwiseProduct(omega_sq);
+    if (coupled()) {
+      track_rho += track_kappa;
+      track_kappa = track_rho;
+    }
     Status st = Status::ok;
-    if (options_.saturation == SaturationPolicy::freeze_saturated && allocation.saturated != 0u) {
+    const bool drop_tracking = options_.saturation != SaturationPolicy::keep_learning;
+    if (drop_tracking && allocation.saturated != 0u) {
       for (int s = 0; s < 4; ++s) {
         if ((static_cast<unsigned>(allocation.saturated) >> static_cast<unsigned>(s)) & 1u) {
-          rate_rho(s) = Scalar(0);
-          rate_kappa(s) = Scalar(0);
+          track_rho(s) = Scalar(0);
+          track_kappa(s) = Scalar(0);
           st |= Status::adaptation_frozen;
+        }
+      }
+    }
+    Vec rate_rho = -sigma_rho_.cwiseProduct(track_rho);
+    Vec rate_kappa = -(coupled() ? sigma_rho_ : sigma_kappa_).cwiseProduct(track_kappa);
+    if (composite() && estimator_.started()) {
+      // Gradient of 1/2 sum_i w_i e_i^2, e = (y_f - h(theta_hat)) / ref (docs/theory.md §9.6).
+      const Vec e = (estimator_.measured_wrench() - estimator_.model_wrench(Vec::Ones() - theta_rho_hat_,
+                                                                               Vec::Ones() - theta_kappa_hat_))
+                        .cwiseQuotient(estimator_.row_reference());
+      const Vec wf = estimator_.filtered_omega_sq();
+      const Scalar c = estimator_.report().thrust_scale;
+      Vec g_rho = Vec::Zero();
+      Vec g_kappa = Vec::Zero();
+      for (int s = 0; s < 4; ++s) {
+        Scalar acc = c * mixer_(0, s) * wf(s) / estimator_.row_reference()(0) * e(0);
+        for (int i = 1; i < 3; ++i) acc += mixer_(i, s) * wf(s) / estimator_.row_reference()(i) * e(i);
+        const Scalar yaw = mixer_(3, s) * wf(s) / estimator_.row_reference()(3) * e(3);
+        g_rho(s) = prediction_weight_ * (coupled() ? acc + yaw : acc);
+        g_kappa(s) = coupled() ? g_rho(s) : prediction_weight_yaw_ * yaw;
+      }
+      rate_rho -= sigma_rho_.cwiseProduct(g_rho);
+      rate_kappa -= (coupled() ? sigma_rho_ : sigma_kappa_).cwiseProduct(g_kappa);
+      if (options_.saturation == SaturationPolicy::freeze_saturated) {
+        for (int s = 0; s < 4; ++s) {
+          if ((static_cast<unsigned>(allocation.saturated) >> static_cast<unsigned>(s)) & 1u) {
+            rate_rho(s) = Scalar(0);
+            rate_kappa(s) = Scalar(0);
+          }
         }
       }
     }
@@ -145,7 +218,7 @@ class AdaptiveFtc {
     if (next_rho.maxCoeff() >= theta_max_ || next_kappa.maxCoeff() >= theta_max_) st |= Status::estimate_on_bound;
     if (next_rho != theta_rho_hat_ || next_kappa != theta_kappa_hat_) {
       theta_rho_hat_ = next_rho;
-      theta_kappa_hat_ = next_kappa;
+      theta_kappa_hat_ = coupled() ? next_rho : next_kappa;
       update_effectiveness();
     }
     return st;
@@ -158,6 +231,7 @@ class AdaptiveFtc {
     theta_kappa_hat_.setConstant(healthy);
     update_effectiveness();
     law_.reset();
+    estimator_.reset();
   }
 
   /// Estimates of the thrust- and torque-coefficient faults (the paper's theta_alpha_hat,
@@ -177,7 +251,7 @@ class AdaptiveFtc {
       const Scalar er = theta_rho_hat_(s) - theta_rho(s);
       const Scalar ek = theta_kappa_hat_(s) - theta_kappa(s);
       if (sigma_rho_(s) > Scalar(0)) v += Scalar(0.5) * er * er / sigma_rho_(s);
-      if (sigma_kappa_(s) > Scalar(0)) v += Scalar(0.5) * ek * ek / sigma_kappa_(s);
+      if (!coupled() && sigma_kappa_(s) > Scalar(0)) v += Scalar(0.5) * ek * ek / sigma_kappa_(s);
     }
     return v;
   }
@@ -209,6 +283,9 @@ class AdaptiveFtc {
   Scalar theta_min_{};
   Scalar theta_max_{};
   AdaptiveOptions<Scalar> options_;
+  FaultEstimator<Scalar> estimator_;
+  Scalar prediction_weight_ = Scalar(0);
+  Scalar prediction_weight_yaw_ = Scalar(0);
   Status status_ = Status::ok;
 };
 

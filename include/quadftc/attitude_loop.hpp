@@ -22,10 +22,13 @@
 
 #include <array>
 #include <cstdint>
+#include <type_traits>
+#include <utility>
 
 #include "quadftc/allocation.hpp"
 #include "quadftc/backstepping.hpp"
 #include "quadftc/detail/compiler.hpp"
+#include "quadftc/fault_estimator.hpp"
 #include "quadftc/gyro_clip.hpp"
 #include "quadftc/madgwick.hpp"
 #include "quadftc/rotor_output.hpp"
@@ -43,6 +46,15 @@ struct ImuSample {
   bool has_mag = false;     ///< 9-axis (MARG) update when true, 6-axis otherwise
 };
 
+namespace detail {
+/// True when the controller carries a fault estimator: it has fault_report() and
+/// observe(gyro, specific force, applied omega_sq, dt, allocation status) (AdaptiveFtc).
+template <class C, class = void>
+struct has_fault_estimator : std::false_type {};
+template <class C>
+struct has_fault_estimator<C, std::void_t<decltype(std::declval<const C&>().fault_report())>> : std::true_type {};
+}  // namespace detail
+
 /// What one step produced. Every field is finite.
 template <typename Scalar>
 struct StepResult {
@@ -56,6 +68,7 @@ struct StepResult {
   Vec4<Scalar> theta_kappa_hat;              ///< after this step's adaptation; 0 if not adaptive
   std::uint8_t saturated = 0u;               ///< bit s: rotor s at a limit (allocation)
   Status status = Status::ok;                ///< OR of every stage's bits
+  FaultReport<Scalar> fault{};               ///< controller's fault estimator (healthy default if none)
 };
 
 /// The stages of AttitudeLoop::step, in order, as passed to a stage hook.
@@ -105,13 +118,14 @@ class AttitudeLoop {
                                  : filter_.update_imu(imu.gyro_rad_s, imu.accel_mps2, dt_s);
     hook(Stage::filter);
     const VehicleState<Scalar> state{filter_.attitude(), imu.gyro_rad_s, position_z_m, velocity_z_mps};
-    StepResult<Scalar> r = run(state, setpoint, dt_s, true, hook);
+    StepResult<Scalar> r = run(state, setpoint, dt_s, true, hook, &imu.accel_mps2);
     r.status |= filter_status;
     return r;
   }
 
   /// The step without the filter, for simulations and tests that feed the state directly:
   /// law -> allocation with controller.effectiveness() -> adaptation -> rotor output.
+  /// Without a specific force the controller's fault estimator is not fed.
   [[nodiscard]] StepResult<Scalar> step_state(const VehicleState<Scalar>& state, const Setpoint<Scalar>& setpoint,
                                               Scalar dt_s) noexcept {
     // Report the attitude the law uses: the caller's, normalised, or q_d when unusable
@@ -121,7 +135,7 @@ class AttitudeLoop {
         detail::sanitize_attitude<Scalar>(setpoint.attitude, Quat<Scalar>::Identity(), Status::bad_setpoint, ignored);
     VehicleState<Scalar> checked = state;
     checked.attitude = detail::sanitize_attitude<Scalar>(state.attitude, q_d, Status::bad_state, ignored);
-    return run(checked, setpoint, dt_s, false, NoStageHook{});
+    return run(checked, setpoint, dt_s, false, NoStageHook{}, nullptr);
   }
 
   /// Filter back to q (identity by default) and the controller's memory (estimates,
@@ -166,14 +180,23 @@ class AttitudeLoop {
   // feeds the missed-rotation sum (gyro_clip.hpp).
   template <class StageHook>
   [[nodiscard]] StepResult<Scalar> run(const VehicleState<Scalar>& state, const Setpoint<Scalar>& setpoint,
-                                       Scalar dt_s, bool track_clip, const StageHook& hook) noexcept {
+                                       Scalar dt_s, bool track_clip, const StageHook& hook,
+                                       const Vec3<Scalar>* specific_force) noexcept {
     StepResult<Scalar> r;
     const LawOutput<Scalar> law = controller_.compute(state, setpoint);
     hook(Stage::law);
     const Allocation<Scalar> a = allocator_.allocate(controller_.effectiveness(), law.wrench);
     if (track_clip && clip_.clipped() != 0u) accumulate_clipped(state.body_rate_rad_s, law, a, dt_s);
     hook(Stage::allocation);
-    const Status adapt_status = controller_.adapt(law, a, dt_s);
+    Status estimator_status = Status::ok;
+    if constexpr (detail::has_fault_estimator<Controller>::value) {
+      // The estimator sees this step's gyro and specific force and the applied speeds, then
+      // adapt() uses its filtered prediction error (fault_estimator.hpp).
+      if (specific_force != nullptr) {
+        estimator_status = controller_.observe(state.body_rate_rad_s, *specific_force, a.omega_sq, dt_s, a.status);
+      }
+    }
+    const Status adapt_status = controller_.adapt(law, a, dt_s) | estimator_status;
     hook(Stage::adaptation);
     const RotorCommands<Scalar, 4> cmd = output_.template command<4>(a.omega_sq);
     hook(Stage::output);
@@ -187,6 +210,7 @@ class AttitudeLoop {
     r.theta_kappa_hat = controller_.theta_kappa_hat();
     r.saturated = a.saturated;
     r.status = law.status | a.status | adapt_status | cmd.status;
+    if constexpr (detail::has_fault_estimator<Controller>::value) r.fault = controller_.fault_report();
     return r;
   }
 

@@ -436,7 +436,16 @@ class FaultEstimator {
     const int n = parameter_count();
     const bool walking = report_.time_s >= params_.startup_s;
     for (int i = 0; i < n; ++i) {
-      if (walking || i == kScale || (i >= kBias && i < kBias + 3)) cov_(i, i) += walk_var_(i) * dt_s;
+      const bool nuisance = i == kScale || (i >= kBias && i < kBias + 3);
+      if (nuisance && !walking) {
+        // Start-up: the nuisances forget at once (their variance back to the prior every
+        // sample), so they follow the transients of take-off and settle when it ends.
+        cov_.row(i).setZero();
+        cov_.col(i).setZero();
+        cov_(i, i) = prior_var_(i);
+      } else if (walking) {
+        cov_(i, i) += walk_var_(i) * dt_s;
+      }
     }
     const Vec y = measured_wrench();
     const Scalar r_thrust = params_.thrust_noise_std * params_.thrust_noise_std;

@@ -1,0 +1,112 @@
+// Closed-loop evidence for the fault estimator and the composite law (docs/reproduction.md,
+// "Fault estimation in closed loop"): the paper testbed with the tuned gains in sim::ClosedLoop
+// (IMU noise, motor lag, Madgwick), a step fault alpha = beta = 0.8 on each rotor in turn at 5 s,
+// and a no-fault run with a 30 % heavier plant. Measured per run: when the faulted rotor's
+// estimate comes within 0.03 of the truth (and stays), the largest healthy-rotor estimate,
+// detection time and false detections.
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include "quadftc/adaptive_ftc.hpp"
+#include "quadftc/sim/closed_loop.hpp"
+#include "quadftc/sim/controllers.hpp"
+#include "quadftc/sim/scenario.hpp"
+#include "test_support.hpp"
+
+namespace {
+
+using S = double;
+using quadftc::Vec4;
+namespace sim = quadftc::sim;
+
+struct Outcome {
+  S within_s = std::numeric_limits<S>::infinity();  // report theta within 0.03 of truth, staying
+  S law_within_s = std::numeric_limits<S>::infinity();  // AdaptiveFtc's theta_rho_hat likewise
+  S max_healthy = 0;
+  S detect_s = std::numeric_limits<S>::infinity();
+  int false_detections = 0;  // rising edges on a healthy rotor or before onset
+  S final_theta = 0;
+  S thrust_scale = 1;
+  bool finite = true;
+};
+
+Outcome fly(int rotor, S alpha, S mass_factor, quadftc::AdaptationMethod method, S duration_s = S(7)) {
+  sim::Scenario<S> sc = sim::make_scenario<S>(sim::ScenarioId::exp1, S(5), duration_s);
+  sc.faults.rotor[0] = sim::RotorFault<S>{};
+  const bool faulted = rotor >= 0;
+  if (faulted) sc.faults.rotor[static_cast<std::size_t>(rotor)] = sim::step_fault<S>(S(5), alpha, alpha);
+  sim::SimConfig<S> cfg = sim::default_config<S>(sc, 1u);
+  cfg.vehicle.mass_kg *= mass_factor;  // the plant only; the controller keeps the nominal mass
+  const quadftc::VehicleParams<S> v = quadftc::presets::paper_testbed<S>();
+  quadftc::AdaptiveOptions<S> ao;
+  ao.method = method;
+  ao.saturation = method == quadftc::AdaptationMethod::gradient ? quadftc::SaturationPolicy::freeze_saturated
+                                                                 : quadftc::SaturationPolicy::prediction_only;
+  const quadftc::AdaptiveFtc<S> ftc(v, quadftc::presets::tuned_gains<S>(), quadftc::presets::tuned_adaptation<S>(),
+                                    quadftc::plus_mixer<S>(v), sim::law_options<S>(false), ao);
+  sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop(cfg, ftc);
+  Outcome o;
+  const S truth = S(1) - alpha;
+  std::uint8_t prev = 0u;
+  const long n = loop.step_count();
+  for (long k = 0; k < n; ++k) {
+    const sim::StepRecord<S> r = loop.step();
+    const auto& f = loop.controller().fault_report();
+    const S t = r.t_s;
+    for (int s = 0; s < 4; ++s) {
+      if (s != rotor) o.max_healthy = std::max(o.max_healthy, f.theta(s));
+      const auto bit = static_cast<std::uint8_t>(1u << s);
+      if ((f.detected & bit) && !(prev & bit)) {
+        if (s == rotor && t >= S(5)) {
+          o.detect_s = std::min(o.detect_s, t - S(5));
+        } else {
+          ++o.false_detections;
+        }
+      }
+    }
+    prev = f.detected;
+    if (faulted && t >= S(5)) {
+      const bool in = std::abs(f.theta(rotor) - truth) <= S(0.03);
+      if (in && !(o.within_s < S(1e9))) o.within_s = t - S(5);
+      if (!in) o.within_s = std::numeric_limits<S>::infinity();
+      const bool law_in = std::abs(loop.controller().theta_rho_hat()(rotor) - truth) <= S(0.03);
+      if (law_in && !(o.law_within_s < S(1e9))) o.law_within_s = t - S(5);
+      if (!law_in) o.law_within_s = std::numeric_limits<S>::infinity();
+    }
+  }
+  o.final_theta = faulted ? loop.controller().fault_report().theta(rotor) : S(0);
+  o.thrust_scale = loop.controller().fault_report().thrust_scale;
+  o.finite = !loop.ever_non_finite();
+  return o;
+}
+
+TEST(FaultClosedLoop, StepFaultOnEachRotor) {
+  for (int rotor = 0; rotor < 4; ++rotor) {
+    const Outcome c = fly(rotor, S(0.8), S(1), quadftc::AdaptationMethod::composite);
+    const Outcome g = fly(rotor, S(0.8), S(1), quadftc::AdaptationMethod::gradient);
+    std::printf("rotor %d: report within 0.03 after %.3f s, detect %.3f s, max healthy %.4f, false %d, final %.4f;"
+                " law theta_rho_hat within 0.03: composite %.3f s, gradient %.3f s\n",
+                rotor + 1, c.within_s, c.detect_s, c.max_healthy, c.false_detections, c.final_theta, c.law_within_s,
+                g.law_within_s);
+    EXPECT_TRUE(c.finite && g.finite);
+    EXPECT_LE(c.within_s, S(0.5));
+    EXPECT_LE(c.detect_s, S(0.1));
+    EXPECT_EQ(c.false_detections, 0);
+    EXPECT_LE(c.max_healthy, S(0.03));
+    EXPECT_LT(c.law_within_s, g.law_within_s);
+  }
+}
+
+TEST(FaultClosedLoop, HeavierVehicleIsNotAFault) {
+  const Outcome c = fly(-1, S(1), S(1.3), quadftc::AdaptationMethod::composite, S(4));
+  std::printf("mass +30 %%: max rotor estimate %.4f, detections %d, thrust scale %.4f (1/1.3 = %.4f)\n", c.max_healthy,
+              c.false_detections, c.thrust_scale, 1.0 / 1.3);
+  EXPECT_TRUE(c.finite);
+  EXPECT_LE(c.max_healthy, S(0.03));
+  EXPECT_EQ(c.false_detections, 0);
+  EXPECT_NEAR(c.thrust_scale, S(1) / S(1.3), S(0.05) / S(1.3));
+}
+
+}  // namespace
