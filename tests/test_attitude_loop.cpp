@@ -372,7 +372,9 @@ TEST(AttitudeLoopSize, StateBytesInFloat) {
   EXPECT_LE(nominal + filter, 256u);
   EXPECT_LE(pid + filter, 256u);
   // law + M + B_hat + theta_rho, theta_kappa, sigma_rho, sigma_kappa + bounds/options/status.
-  EXPECT_LE(adaptive, law + 2 * sizeof(Mat4<S>) + 4 * sizeof(Vec4<S>) + 32u);
+  // ... plus the fault estimator it carries (fault_estimator.hpp) and the composite weights.
+  EXPECT_LE(adaptive, law + 2 * sizeof(Mat4<S>) + 4 * sizeof(Vec4<S>) + 32u + sizeof(quadftc::FaultEstimator<S>) +
+                          sizeof(quadftc::AdaptiveOptions<S>));
 }
 
 }  // namespace

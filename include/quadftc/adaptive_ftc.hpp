@@ -128,8 +128,11 @@ class AdaptiveFtc {
   [[nodiscard]] const FaultReport<Scalar>& fault_report() const noexcept { return estimator_.report(); }
   [[nodiscard]] const FaultEstimator<Scalar>& estimator() const noexcept { return estimator_; }
   [[nodiscard]] bool composite() const noexcept { return options_.method == AdaptationMethod::composite; }
-  /// Composite with a coupled estimator: one fault per rotor, theta_kappa_hat = theta_rho_hat.
-  [[nodiscard]] bool coupled() const noexcept { return composite() && !estimator_.independent(); }
+  /// Composite with a coupled estimator that has data (observe() called): one fault per rotor,
+  /// theta_kappa_hat = theta_rho_hat. Without data the composite law is the paper's.
+  [[nodiscard]] bool coupled() const noexcept {
+    return composite() && !estimator_.independent() && estimator_.started();
+  }
 
   /// The wrench demand of the nominal law (eqs. 25-26); the fault enters through B_hat.
   /// @note Eq. (28): Omega_bar = (g2 B_hat)^-1 v = allocate(B_hat, g2^-1 v).
