@@ -10,6 +10,8 @@
 #include <limits>
 
 #include "quadftc/adaptive_ftc.hpp"
+#include "quadftc/allocation.hpp"
+#include "quadftc/sim/rigid_body.hpp"
 #include "quadftc/sim/closed_loop.hpp"
 #include "quadftc/sim/controllers.hpp"
 #include "quadftc/sim/scenario.hpp"
@@ -107,6 +109,71 @@ TEST(FaultClosedLoop, HeavierVehicleIsNotAFault) {
   EXPECT_LE(c.max_healthy, S(0.03));
   EXPECT_EQ(c.false_detections, 0);
   EXPECT_NEAR(c.thrust_scale, S(1) / S(1.3), S(0.05) / S(1.3));
+}
+
+// docs/theory.md §9.6: on the unsaturated loop with an exact plant (sim::RigidBody, no motor
+// lag, known c = 1 and b = 0) and a coupled fault theta = (0.2, 0.1, 0, 0) from t = 0, the
+// composite law's V_a = V + sum theta_tilde^2 / (2 sigma_rho) is non-increasing up to the
+// sampling error (which shrinks with dt), and it falls faster than the gradient law's.
+struct LyapunovRun {
+  S v0 = 0, v_end = 0, worst_increase = 0;
+};
+LyapunovRun lyapunov_run(quadftc::AdaptationMethod method, S dt) {
+  const quadftc::VehicleParams<S> v = quadftc::presets::paper_testbed<S>();
+  const quadftc::Mat4<S> m = quadftc::plus_mixer<S>(v);
+  quadftc::AdaptiveOptions<S> ao;
+  ao.method = method;
+  ao.estimator.motor_time_constant_up_s = S(0);
+  ao.estimator.motor_time_constant_down_s = S(0);
+  ao.estimator.scale_prior_std = S(0);
+  ao.estimator.bias_prior_std = S(0);
+  ao.estimator.scale_walk_std = S(0);
+  ao.estimator.bias_walk_std = S(0);
+  quadftc::AdaptiveFtc<S> ftc(v, quadftc::presets::tuned_gains<S>(), quadftc::presets::tuned_adaptation<S>(), m,
+                              sim::law_options<S>(false), ao);
+  const quadftc::Allocator<S> alloc(
+      quadftc::AllocatorParams<S>{S(0), S(1e12), quadftc::AxisPriority::roll_pitch_thrust_yaw});
+  const Vec4<S> theta(S(0.2), S(0.1), S(0), S(0));
+  const quadftc::Mat4<S> b_true = quadftc::faulted_effectiveness<S, 4>(m, Vec4<S>::Ones() - theta, Vec4<S>::Ones() - theta);
+  const sim::RigidBody<S> body(sim::RigidBodyParams<S>{
+      v.mass_kg, quadftc::Vec3<S>(v.inertia_kgm2[0], v.inertia_kgm2[1], v.inertia_kgm2[2]), v.gravity_mps2});
+  sim::RigidBodyState<S> x;
+  x.attitude = quadftc::Quat<S>::Identity();
+  const quadftc::Setpoint<S> sp{quadftc::Quat<S>::Identity(), S(0)};
+  Vec4<S> held = Vec4<S>::Constant(v.mass_kg * v.gravity_mps2 / (S(4) * v.thrust_coeff));
+  LyapunovRun r;
+  S prev = 0;
+  const int steps = static_cast<int>(S(4) / dt + S(0.5));
+  for (int n = 0; n < steps; ++n) {
+    const quadftc::VehicleState<S> vs{x.attitude, x.body_rate_rad_s, S(0), S(0)};
+    const quadftc::LawOutput<S> out = ftc.compute(vs, sp);
+    // V_a with the coupled parametrisation (AdaptiveFtc::lyapunov counts rho only once coupled).
+    const S va = ftc.lyapunov(out, theta, theta);
+    if (n == 1) r.v0 = va;  // from the first step on, the law is the coupled composite one
+    if (n > 1) r.worst_increase = std::max(r.worst_increase, va - prev);
+    prev = va;
+    const quadftc::Allocation<S> a = alloc.allocate(ftc.effectiveness(), out.wrench);
+    const Vec4<S> w_before = b_true * held;
+    (void)ftc.observe(x.body_rate_rad_s, body.specific_force_body(x, w_before), a.omega_sq, dt);
+    held = a.omega_sq;
+    const Vec4<S> w = b_true * held;
+    x = body.step(x, w, w, dt);
+    (void)ftc.adapt(out, a, dt);
+  }
+  r.v_end = prev;
+  return r;
+}
+
+TEST(FaultClosedLoop, CompositeLyapunovNonIncreasing) {
+  const LyapunovRun c1 = lyapunov_run(quadftc::AdaptationMethod::composite, S(1e-3));
+  const LyapunovRun c2 = lyapunov_run(quadftc::AdaptationMethod::composite, S(5e-4));
+  const LyapunovRun g1 = lyapunov_run(quadftc::AdaptationMethod::gradient, S(1e-3));
+  std::printf("composite: V_a(0) %.6g, V_a(4 s) %.6g, worst increase %.3g (dt 1 ms) %.3g (dt 0.5 ms); "
+              "gradient: V_a(4 s) %.6g\n",
+              c1.v0, c1.v_end, c1.worst_increase, c2.worst_increase, g1.v_end);
+  EXPECT_LE(c1.worst_increase, S(1e-4) * c1.v0);
+  EXPECT_LE(c2.worst_increase, S(0.6) * c1.worst_increase + S(1e-7) * c1.v0);
+  EXPECT_LT(c1.v_end, S(0.1) * g1.v_end);
 }
 
 }  // namespace
