@@ -46,7 +46,7 @@ namespace quadftc {
 /// method this is freeze_saturated.
 enum class SaturationPolicy : std::uint8_t { freeze_saturated, keep_learning, prediction_only };
 
-/// gradient: the paper's tracking-error law, eqs. (29)-(30). composite: that law plus the
+/// gradient: the paper's tracking-error law, eqs. (29)-(30) (the default). composite: that law plus the
 /// gradient of the estimator's filtered prediction error, with the faults coupled
 /// (theta_kappa_hat = theta_rho_hat) when the estimator's model is coupled, and the
 /// estimated torque bias fed forward (docs/theory.md §9.6).
@@ -55,7 +55,9 @@ enum class AdaptationMethod : std::uint8_t { gradient, composite };
 /// Options of the adaptation that are not gains.
 template <typename Scalar>
 struct AdaptiveOptions {
-  AdaptationMethod method = AdaptationMethod::composite;
+  /// gradient by default for now: after a gyro-clipping tumble (test_adversarial, kicks of
+  /// 40-80 rad/s) the composite law does not recover yet (docs/reproduction.md).
+  AdaptationMethod method = AdaptationMethod::gradient;
   SaturationPolicy saturation = SaturationPolicy::prediction_only;
   /// Composite: rate of the slowest prediction-error mode at hover [1/s] (docs/theory.md §9.6).
   Scalar prediction_rate_per_s = Scalar(20);
@@ -125,6 +127,8 @@ class AdaptiveFtc {
                  Scalar dt_s, Status allocation_status = Status::ok) noexcept {
     return estimator_.update(gyro_rad_s, specific_force_mps2, applied_omega_sq, dt_s, allocation_status);
   }
+  /// A gap in the estimator's data (AttitudeLoop: gyro clipped): filters restart at the next sample.
+  void interrupt_estimator() noexcept { estimator_.interrupt(); }
   [[nodiscard]] const FaultReport<Scalar>& fault_report() const noexcept { return estimator_.report(); }
   [[nodiscard]] const FaultEstimator<Scalar>& estimator() const noexcept { return estimator_; }
   [[nodiscard]] bool composite() const noexcept { return options_.method == AdaptationMethod::composite; }
@@ -184,7 +188,7 @@ class AdaptiveFtc {
     }
     Vec rate_rho = -sigma_rho_.cwiseProduct(track_rho);
     Vec rate_kappa = -(coupled() ? sigma_rho_ : sigma_kappa_).cwiseProduct(track_kappa);
-    if (composite() && estimator_.started()) {
+    if (composite() && estimator_.ready()) {
       // Gradient of 1/2 sum_i w_i e_i^2, e = (y_f - h(theta_hat)) / ref (docs/theory.md §9.6).
       const Vec e = (estimator_.measured_wrench() - estimator_.model_wrench(Vec::Ones() - theta_rho_hat_,
                                                                                Vec::Ones() - theta_kappa_hat_))

@@ -192,7 +192,9 @@ class AttitudeLoop {
     if constexpr (detail::has_fault_estimator<Controller>::value) {
       // The estimator sees this step's gyro and specific force and the applied speeds, then
       // adapt() uses its filtered prediction error (fault_estimator.hpp).
-      if (specific_force != nullptr) {
+      if (track_clip && clip_.clipped() != 0u) {
+        controller_.interrupt_estimator();  // a clipped gyro is no angular-rate measurement
+      } else if (specific_force != nullptr) {
         estimator_status = controller_.observe(state.body_rate_rad_s, *specific_force, a.omega_sq, dt_s, a.status);
       }
     }

@@ -171,6 +171,8 @@ class FaultEstimator {
     speed_model_.setZero();
     command_prev_.setZero();
     started_ = false;
+    filters_ready_ = false;
+    settle_left_s_ = Scalar(0);
     above_s_.setZero();
     below_s_.setZero();
     report_ = FaultReport<Scalar>{};
@@ -187,6 +189,11 @@ class FaultEstimator {
   [[nodiscard]] int parameter_count() const noexcept { return independent() ? 12 : 8; }
   /// True once a sample has been accepted (filters initialised).
   [[nodiscard]] bool started() const noexcept { return started_; }
+  /// The next sample re-initialises the filters (a gap in the data, e.g. a clipped gyro); the
+  /// parameters wait until the filters have settled again. Estimates and covariance are kept.
+  void interrupt() noexcept { filters_ready_ = false; }
+  /// True when the filtered signals are valid (started, filters settled).
+  [[nodiscard]] bool ready() const noexcept { return started_ && filters_ready_ && settle_left_s_ <= Scalar(0); }
   /// Normalised innovation squared of the last accepted sample (4 rows, prior covariance).
   [[nodiscard]] Scalar innovation_squared() const noexcept { return last_nis_; }
 
@@ -374,11 +381,14 @@ class FaultEstimator {
     u.template segment<3>(kChanGyroscopic) = gyro.cross(inertia_kgm2_.cwiseProduct(gyro));
     u.template segment<4>(kChanSpeed) = w;
     u(kChanForce) = force.z();
-    if (!started_) {
+    if (!started_ || !filters_ready_) {
       filt_ = u;
       filt_rate_.setZero();
       input_prev_ = u;
       started_ = true;
+      filters_ready_ = true;
+      // A filter started at rest needs a few time constants 1 / (zeta wn) to match the signals.
+      settle_left_s_ = Scalar(4) / (params_.filter_damping * Scalar(2) * Constants<Scalar>::pi() * params_.filter_natural_hz);
     } else {
       if (measured == nullptr) input_prev_.template segment<4>(kChanSpeed) = interval_start.cwiseAbs2();
       const ChanVec sum = u + input_prev_;
@@ -387,7 +397,11 @@ class FaultEstimator {
       filt_rate_ = ad21_ * x + ad22_ * filt_rate_ + bd2_ * sum;
       input_prev_ = u;
     }
-    estimate(dt_s);
+    if (settle_left_s_ > Scalar(0)) {
+      settle_left_s_ -= dt_s;
+    } else {
+      estimate(dt_s);
+    }
     report_.time_s += dt_s;
     detect(measured, dt_s);
     report_.authority_exceeded = has(allocation_status, Status::thrust_reduced | Status::roll_pitch_reduced);
@@ -587,6 +601,8 @@ class FaultEstimator {
   FaultReport<Scalar> report_;
   Scalar cached_dt_ = Scalar(-1);
   Scalar last_nis_ = Scalar(0);
+  Scalar settle_left_s_ = Scalar(0);
+  bool filters_ready_ = false;
   Scalar ad11_{}, ad12_{}, ad21_{}, ad22_{}, bd1_{}, bd2_{};
   Scalar gain_up_ = Scalar(1);
   Scalar gain_down_ = Scalar(1);
