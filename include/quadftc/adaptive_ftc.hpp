@@ -24,8 +24,10 @@
 /// learning from the demanded speeds would cancel a term the plant never saw. The first
 /// term, -z^T g2 u, is not a fault: while a rotor sits on a limit, z grows because of
 /// saturation and the gradient law would blame the faults for it (parameter drift, the
-/// adaptive version of integrator wind-up). The default therefore holds theta_hat of each
-/// saturated rotor (SaturationPolicy::freeze_saturated); keep_learning updates anyway.
+/// adaptive version of integrator wind-up). The default therefore drops the tracking term of
+/// each saturated rotor (SaturationPolicy::prediction_only: for the gradient method that holds
+/// its theta_hat, as freeze_saturated does; the composite law keeps its prediction-error term,
+/// which uses the applied speeds); keep_learning updates anyway.
 
 #include <cstdint>
 
