@@ -24,8 +24,10 @@
 /// learning from the demanded speeds would cancel a term the plant never saw. The first
 /// term, -z^T g2 u, is not a fault: while a rotor sits on a limit, z grows because of
 /// saturation and the gradient law would blame the faults for it (parameter drift, the
-/// adaptive version of integrator wind-up). The default therefore holds theta_hat of each
-/// saturated rotor (SaturationPolicy::freeze_saturated); keep_learning updates anyway.
+/// adaptive version of integrator wind-up). The default therefore drops the tracking term of
+/// each saturated rotor (SaturationPolicy::prediction_only: for the gradient method that holds
+/// its theta_hat, as freeze_saturated does; the composite law keeps its prediction-error term,
+/// which uses the applied speeds); keep_learning updates anyway.
 
 #include <cstddef>
 #include <cstdint>
@@ -34,6 +36,7 @@
 #include "quadftc/backstepping.hpp"
 #include "quadftc/controller.hpp"
 #include "quadftc/detail/law_helpers.hpp"
+#include "quadftc/fault_estimator.hpp"
 #include "quadftc/mixer.hpp"
 #include "quadftc/params.hpp"
 #include "quadftc/projection.hpp"
@@ -43,10 +46,25 @@
 namespace quadftc {
 
 /// What adapt() does with the estimates of a rotor the allocation reports saturated.
-enum class SaturationPolicy : std::uint8_t { freeze_saturated, keep_learning };
+/// prediction_only: drop the tracking term of that rotor, keep the prediction-error term
+/// (which uses the applied speeds and is blind to the saturation drift); for the gradient
+/// method this is freeze_saturated.
+enum class SaturationPolicy : std::uint8_t { freeze_saturated, keep_learning, prediction_only };
+
+/// gradient: the paper's tracking-error law, eqs. (29)-(30) (the default). composite: that law plus the
+/// gradient of the estimator's filtered prediction error, with the faults coupled
+/// (theta_kappa_hat = theta_rho_hat) when the estimator's model is coupled, and the
+/// estimated torque bias fed forward (docs/theory.md §11.6).
+enum class AdaptationMethod : std::uint8_t { gradient, composite };
 
 /// Fields of AdaptiveOptions, for AdaptiveOptions::validate().
-enum class AdaptiveOptionsField : std::uint8_t { none = 0, saturation = 1u << 0, max_dt_s = 1u << 1 };
+enum class AdaptiveOptionsField : std::uint8_t {
+  none = 0,
+  saturation = 1u << 0,
+  max_dt_s = 1u << 1,
+  method = 1u << 2,
+  prediction_rate_per_s = 1u << 3,
+};
 namespace detail {
 template <>
 struct is_field_set<AdaptiveOptionsField> : std::true_type {};
@@ -55,18 +73,32 @@ struct is_field_set<AdaptiveOptionsField> : std::true_type {};
 /// Options of the adaptation that are not gains.
 template <typename Scalar>
 struct AdaptiveOptions {
-  SaturationPolicy saturation = SaturationPolicy::freeze_saturated;
+  /// gradient by default: after a gyro-clipping tumble (test_adversarial, kicks of 40-80 rad/s)
+  /// the composite law does not recover yet (docs/reproduction.md); the desktop tools fly
+  /// `adaptive` as composite and `adaptive-gradient` as this default.
+  AdaptationMethod method = AdaptationMethod::gradient;
+  SaturationPolicy saturation = SaturationPolicy::prediction_only;
+  /// Composite: rate of the slowest prediction-error mode at hover [1/s] (docs/theory.md §11.6).
+  Scalar prediction_rate_per_s = Scalar(20);
+  /// The estimator fed by observe() (FaultReport; composite: the prediction error).
+  FaultEstimatorParams<Scalar> estimator{};
   /// Longest accepted adaptation step [s]; a longer, non-positive or non-finite step: no
   /// update, bad_dt.
   Scalar max_dt_s = Scalar(0.1);
 
-  /// saturation one of the enumerators, max_dt_s finite and > 0.
+  /// saturation and method one of their enumerators, max_dt_s finite and > 0,
+  /// prediction_rate_per_s finite and >= 0. The estimator's settings are checked by
+  /// FaultEstimator (its status() reports bad_params, and AdaptiveFtc refuses then too).
   [[nodiscard]] constexpr AdaptiveOptionsField validate() const noexcept {
     AdaptiveOptionsField e = AdaptiveOptionsField::none;
-    e |= detail::flag_unless(
-        saturation == SaturationPolicy::freeze_saturated || saturation == SaturationPolicy::keep_learning,
-        AdaptiveOptionsField::saturation);
+    e |= detail::flag_unless(saturation == SaturationPolicy::freeze_saturated ||
+                                 saturation == SaturationPolicy::keep_learning ||
+                                 saturation == SaturationPolicy::prediction_only,
+                             AdaptiveOptionsField::saturation);
+    e |= detail::flag_unless(method == AdaptationMethod::gradient || method == AdaptationMethod::composite,
+                             AdaptiveOptionsField::method);
     e |= detail::flag_unless(detail::is_positive(max_dt_s), AdaptiveOptionsField::max_dt_s);
+    e |= detail::flag_unless(detail::is_non_negative(prediction_rate_per_s), AdaptiveOptionsField::prediction_rate_per_s);
     return e;
   }
 };
@@ -75,6 +107,8 @@ struct AdaptiveOptions {
   switch (detail::lowest_field(set)) {
     case AdaptiveOptionsField::saturation: return "saturation";
     case AdaptiveOptionsField::max_dt_s: return "max_dt_s";
+    case AdaptiveOptionsField::method: return "method";
+    case AdaptiveOptionsField::prediction_rate_per_s: return "prediction_rate_per_s";
     default: return "none";
   }
 }
@@ -103,11 +137,11 @@ class AdaptiveFtc {
               const AdaptationGains<Scalar>& adaptation, const Mat4<Scalar>& mixer,
               const BacksteppingOptions<Scalar>& law_options = {},
               const AdaptiveOptions<Scalar>& options = {}) noexcept
-      : law_(vehicle, gains, law_options), mixer_(mixer), options_(options) {
+      : law_(vehicle, gains, law_options), mixer_(mixer), options_(options), estimator_(vehicle, mixer, options.estimator) {
     const bool mixer_ok = detail::mixer_valid(mixer);
     if (!mixer_ok) mixer_.setZero();
     if (!mixer_ok || !is_valid(adaptation.validate()) || !is_valid(options.validate()) ||
-        law_.status() != Status::ok) {
+        law_.status() != Status::ok || has(estimator_.status(), Status::bad_params)) {
       options_ = AdaptiveOptions<Scalar>{};
       status_ = Status::bad_params;
       reset();
@@ -120,15 +154,40 @@ class AdaptiveFtc {
     }
     theta_min_ = adaptation.theta_min;
     theta_max_ = adaptation.theta_max;
+    const Scalar sigma_max = sigma_rho_.maxCoeff();
+    prediction_weight_ = sigma_max > Scalar(0) ? options_.prediction_rate_per_s / (Scalar(2) * sigma_max) : Scalar(0);
+    const Scalar sigma_kappa_max = sigma_kappa_.maxCoeff();
+    prediction_weight_yaw_ =
+        sigma_kappa_max > Scalar(0) ? options_.prediction_rate_per_s / (Scalar(4) * sigma_kappa_max) : Scalar(0);
     reset();
+  }
+
+  /// One IMU sample for the estimator: gyro, specific force, the squared speeds applied this
+  /// step, dt, the allocation's status. Call before adapt() in the same step (AttitudeLoop does).
+  Status observe(const Vec3<Scalar>& gyro_rad_s, const Vec3<Scalar>& specific_force_mps2, const Vec& applied_omega_sq,
+                 Scalar dt_s, Status allocation_status = Status::ok) noexcept {
+    return estimator_.update(gyro_rad_s, specific_force_mps2, applied_omega_sq, dt_s, allocation_status);
+  }
+  /// A gap in the estimator's data (AttitudeLoop: gyro clipped): filters restart at the next sample.
+  void interrupt_estimator() noexcept { estimator_.interrupt(); }
+  [[nodiscard]] const FaultReport<Scalar>& fault_report() const noexcept { return estimator_.report(); }
+  [[nodiscard]] const FaultEstimator<Scalar>& estimator() const noexcept { return estimator_; }
+  [[nodiscard]] bool composite() const noexcept { return options_.method == AdaptationMethod::composite; }
+  /// Composite with a coupled estimator that has data (observe() called): one fault per rotor,
+  /// theta_kappa_hat = theta_rho_hat. Without data the composite law is the paper's.
+  [[nodiscard]] bool coupled() const noexcept {
+    return composite() && !estimator_.independent() && estimator_.started();
   }
 
   /// The wrench demand of the nominal law (eqs. 25-26); the fault enters through B_hat.
   /// @note Eq. (28): Omega_bar = (g2 B_hat)^-1 v = allocate(B_hat, g2^-1 v).
+  /// Composite: the estimated torque bias is subtracted (disturbance feed-forward).
   [[nodiscard]] LawOutput<Scalar> compute(const VehicleState<Scalar>& state,
                                           const Setpoint<Scalar>& setpoint) noexcept {
     if (status_ != Status::ok) return detail::refused_output<Scalar>();
-    return law_.compute(state, setpoint);
+    LawOutput<Scalar> out = law_.compute(state, setpoint);
+    if (composite() && estimator_.started()) out.wrench.template tail<3>() -= estimator_.report().torque_bias_nm;
+    return out;
   }
 
   /// B_hat = B(1 - theta_rho_hat, 1 - theta_kappa_hat), the effectiveness to allocate with.
@@ -153,16 +212,49 @@ class AdaptiveFtc {
     const Vec zg = out.z.cwiseProduct(out.g2);
     const Vec reg_rho = (zg.template head<3>().transpose() * mixer_.template topRows<3>()).transpose();
     const Vec reg_kappa = zg(3) * mixer_.row(3).transpose();
-    Vec rate_rho = -sigma_rho_.cwiseProduct(reg_rho).cwiseProduct(omega_sq);
-    Vec rate_kappa = -sigma_kappa_.cwiseProduct(reg_kappa).cwiseProduct(omega_sq);
-
+    Vec track_rho = reg_rho.cwiseProduct(omega_sq);
+    Vec track_kappa = reg_kappa.cwiseProduct(omega_sq);
+    if (coupled()) {
+      track_rho += track_kappa;
+      track_kappa = track_rho;
+    }
     Status st = Status::ok;
-    if (options_.saturation == SaturationPolicy::freeze_saturated && allocation.saturated != 0u) {
+    const bool drop_tracking = options_.saturation != SaturationPolicy::keep_learning;
+    if (drop_tracking && allocation.saturated != 0u) {
       for (int s = 0; s < 4; ++s) {
         if ((static_cast<unsigned>(allocation.saturated) >> static_cast<unsigned>(s)) & 1u) {
-          rate_rho(s) = Scalar(0);
-          rate_kappa(s) = Scalar(0);
+          track_rho(s) = Scalar(0);
+          track_kappa(s) = Scalar(0);
           st |= Status::adaptation_frozen;
+        }
+      }
+    }
+    Vec rate_rho = -sigma_rho_.cwiseProduct(track_rho);
+    Vec rate_kappa = -(coupled() ? sigma_rho_ : sigma_kappa_).cwiseProduct(track_kappa);
+    if (composite() && estimator_.ready()) {
+      // Gradient of 1/2 sum_i w_i e_i^2, e = (y_f - h(theta_hat)) / ref (docs/theory.md §11.6).
+      const Vec e = (estimator_.measured_wrench() - estimator_.model_wrench(Vec::Ones() - theta_rho_hat_,
+                                                                               Vec::Ones() - theta_kappa_hat_))
+                        .cwiseQuotient(estimator_.row_reference());
+      const Vec wf = estimator_.filtered_omega_sq();
+      const Scalar c = estimator_.report().thrust_scale;
+      Vec g_rho = Vec::Zero();
+      Vec g_kappa = Vec::Zero();
+      for (int s = 0; s < 4; ++s) {
+        Scalar acc = c * mixer_(0, s) * wf(s) / estimator_.row_reference()(0) * e(0);
+        for (int i = 1; i < 3; ++i) acc += mixer_(i, s) * wf(s) / estimator_.row_reference()(i) * e(i);
+        const Scalar yaw = mixer_(3, s) * wf(s) / estimator_.row_reference()(3) * e(3);
+        g_rho(s) = prediction_weight_ * (coupled() ? acc + yaw : acc);
+        g_kappa(s) = coupled() ? g_rho(s) : prediction_weight_yaw_ * yaw;
+      }
+      rate_rho -= sigma_rho_.cwiseProduct(g_rho);
+      rate_kappa -= (coupled() ? sigma_rho_ : sigma_kappa_).cwiseProduct(g_kappa);
+      if (options_.saturation == SaturationPolicy::freeze_saturated) {
+        for (int s = 0; s < 4; ++s) {
+          if ((static_cast<unsigned>(allocation.saturated) >> static_cast<unsigned>(s)) & 1u) {
+            rate_rho(s) = Scalar(0);
+            rate_kappa(s) = Scalar(0);
+          }
         }
       }
     }
@@ -176,7 +268,7 @@ class AdaptiveFtc {
     if (next_rho.maxCoeff() >= theta_max_ || next_kappa.maxCoeff() >= theta_max_) st |= Status::estimate_on_bound;
     if (next_rho != theta_rho_hat_ || next_kappa != theta_kappa_hat_) {
       theta_rho_hat_ = next_rho;
-      theta_kappa_hat_ = next_kappa;
+      theta_kappa_hat_ = coupled() ? next_rho : next_kappa;
       update_effectiveness();
     }
     return st;
@@ -189,6 +281,7 @@ class AdaptiveFtc {
     theta_kappa_hat_.setConstant(healthy);
     update_effectiveness();
     law_.reset();
+    estimator_.reset();
   }
 
   /// Estimates of the thrust- and torque-coefficient faults (the paper's theta_alpha_hat,
@@ -208,7 +301,7 @@ class AdaptiveFtc {
       const Scalar er = theta_rho_hat_(s) - theta_rho(s);
       const Scalar ek = theta_kappa_hat_(s) - theta_kappa(s);
       if (sigma_rho_(s) > Scalar(0)) v += Scalar(0.5) * er * er / sigma_rho_(s);
-      if (sigma_kappa_(s) > Scalar(0)) v += Scalar(0.5) * ek * ek / sigma_kappa_(s);
+      if (!coupled() && sigma_kappa_(s) > Scalar(0)) v += Scalar(0.5) * ek * ek / sigma_kappa_(s);
     }
     return v;
   }
@@ -235,6 +328,9 @@ class AdaptiveFtc {
   Scalar theta_min_{};
   Scalar theta_max_{};
   AdaptiveOptions<Scalar> options_;
+  FaultEstimator<Scalar> estimator_;
+  Scalar prediction_weight_ = Scalar(0);
+  Scalar prediction_weight_yaw_ = Scalar(0);
   Status status_ = Status::ok;
 };
 
