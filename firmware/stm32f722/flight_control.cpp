@@ -97,6 +97,13 @@ void reset_controller() noexcept { loop.controller().reset(); }
   out.attitude = loop.filter().attitude();
   out.tilt_cos = quadftc::r33(out.attitude);
   out.status = quadftc::bits(r.status);
+  for (int s = 0; s < 4; ++s) {
+    out.fault_theta[s] = r.fault.theta(s);
+    out.fault_confidence[s] = r.fault.confidence(s);
+  }
+  out.fault_detected = r.fault.detected;
+  out.fault_complete_loss = r.fault.complete_loss;
+  out.authority_exceeded = r.fault.authority_exceeded;
   return out;
 }
 

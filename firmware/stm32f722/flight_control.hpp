@@ -27,6 +27,11 @@ struct Output {
   std::uint32_t status;           ///< quadftc::Status bits of every stage, OR-ed
   quadftc::Quat<float> attitude;  ///< filter estimate, body to NED
   float tilt_cos;                 ///< R33 of the attitude: 1 level, 0 on the side
+  float fault_theta[4];           ///< FaultReport::theta: per-rotor loss of effectiveness, 0 healthy
+  float fault_confidence[4];      ///< FaultReport::confidence, in [0, 1]
+  std::uint8_t fault_detected;    ///< FaultReport::detected: bit s = rotor s + 1 detected
+  std::uint8_t fault_complete_loss;  ///< FaultReport::complete_loss
+  bool authority_exceeded;        ///< FaultReport::authority_exceeded
   StageCycles cycles;
 };
 

@@ -193,9 +193,18 @@ Telemetry take_telemetry(bool reset_worst) noexcept {
   return copy;
 }
 
-// The estimator's fault report (per-rotor fault estimate and isolation) goes on the log line
-// here once the step returns one; nothing to print yet.
-void log_fault_report(LogLine& /*line*/, const Telemetry& /*t*/) noexcept {}
+// The estimator's fault report (fault_estimator.hpp): per-rotor loss of effectiveness and its
+// confidence in percent (one decimal; 0 healthy, 100 lost), the detected and complete-loss
+// masks (bit s = rotor s + 1) and whether the demand exceeded the remaining authority.
+void log_fault_report(LogLine& line, const Telemetry& t) noexcept {
+  const flight_control::Output& o = t.last;
+  line.text(" fault");
+  for (int s = 0; s < 4; ++s) line.text(" ").tenths(o.fault_theta[s] * 100.0f);
+  line.text(" conf");
+  for (int s = 0; s < 4; ++s) line.text(" ").tenths(o.fault_confidence[s] * 100.0f);
+  line.text(" det ").hex(o.fault_detected).text(" lost ").hex(o.fault_complete_loss);
+  line.text(o.authority_exceeded ? " authority-exceeded" : "");
+}
 
 void log_telemetry(const Telemetry& t) noexcept {
   const flight_control::StageCycles& c = t.last.cycles;
