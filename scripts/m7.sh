@@ -106,7 +106,7 @@ echo "m7: proof checker catches the canary (heap, exceptions, double, printf)"
 
 # --- build one configuration -------------------------------------------------------------
 expected_kernels=(madgwick_imu madgwick_marg nominal_law quat_multiply quat_normalize rotation_matrix
-  quaternion_rate error_quaternion integrate_body_rate allocation allocation_generic
+  quaternion_rate error_quaternion integrate_body_rate allocation allocation_lu allocation_generic
   allocation_saturating adaptation rotor_output full_step)
 target_of() {  # benchmark targets of issue #5, instructions per call
   case $1 in

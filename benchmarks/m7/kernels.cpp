@@ -49,6 +49,8 @@ struct Samples {
   Vec3<float> accel[sample_count];  // specific force at attitude q plus noise [m/s^2], FRD
   Vec3<float> mag[sample_count];    // Earth field at attitude q, arbitrary unit
   Mat4<float> effectiveness[sample_count];  // B(alpha, beta), one rotor faulted per sample
+  Vec4<float> alpha[sample_count];          // its fault factors
+  Vec4<float> beta[sample_count];
   Vec4<float> wrench[sample_count];         // (U [N], tau [N m]) around hover
   Vec4<float> omega_sq[sample_count];       // squared speeds [rpm^2], some out of range
   Vec3<float> hover_gyro[sample_count];   // near hover: |omega| <= 0.5 rad/s ...
@@ -64,6 +66,7 @@ quadftc::NominalBackstepping<float> nominal(vehicle, quadftc::presets::tuned_gai
 quadftc::AdaptiveFtc<float> adaptive(vehicle, quadftc::presets::tuned_gains<float>(),
                                      quadftc::presets::tuned_adaptation<float>(), mixer);
 const quadftc::Allocator<float> allocator(quadftc::allocator_params<float>(vehicle));
+const quadftc::MixerInverse<float> mixer_inverse(mixer);
 
 // What one 1 kHz step runs, and all the state it keeps between steps.
 using FullStep = quadftc::AttitudeLoop<float, quadftc::AdaptiveFtc<float>>;
@@ -100,6 +103,8 @@ void prepare_samples() noexcept {
     alpha(i % 4u) = uniform(0.1f, 1.0f);
     beta(i % 4u) = uniform(0.1f, 1.0f);
     samples.effectiveness[i] = quadftc::faulted_effectiveness<float, 4>(mixer, alpha, beta);
+    samples.alpha[i] = alpha;
+    samples.beta[i] = beta;
     const float hover_thrust = vehicle.mass_kg * vehicle.gravity_mps2;
     samples.wrench[i] = Vec4<float>(uniform(0.5f, 1.5f) * hover_thrust, uniform(-0.1f, 0.1f),
                                     uniform(-0.1f, 0.1f), uniform(-0.01f, 0.01f));
@@ -171,8 +176,15 @@ QK_DEFINE(adaptation) {
   consume(adaptive.theta_rho_hat());
 }
 
-// The allocation solve B Omega_bar = w: fixed-order structured elimination ...
+// The allocation solve B(alpha, beta) Omega_bar = w by the rank-one update of M^-1 (eq. 15) ...
 QK_DEFINE(allocation) {
+  const quadftc::SolveResult<float> r =
+      quadftc::solve_rank_one<float>(mixer_inverse, samples.alpha[i], samples.beta[i], samples.wrench[i]);
+  consume(r.omega_sq);
+}
+
+// ... by fixed-order structured elimination of B (the LU path) ...
+QK_DEFINE(allocation_lu) {
   const quadftc::SolveResult<float> r = quadftc::solve_structured<float>(samples.effectiveness[i], samples.wrench[i]);
   consume(r.omega_sq);
 }
@@ -220,7 +232,7 @@ const Kernel kernel_table[] = {
     QK_ENTRY(madgwick_imu),    QK_ENTRY(madgwick_marg),    QK_ENTRY(nominal_law),
     QK_ENTRY(quat_multiply),   QK_ENTRY(quat_normalize),   QK_ENTRY(rotation_matrix),
     QK_ENTRY(quaternion_rate), QK_ENTRY(error_quaternion), QK_ENTRY(integrate_body_rate),
-    QK_ENTRY(allocation),            QK_ENTRY(allocation_generic), QK_ENTRY(allocation_saturating),
+    QK_ENTRY(allocation),            QK_ENTRY(allocation_lu),        QK_ENTRY(allocation_generic), QK_ENTRY(allocation_saturating),
     QK_ENTRY(adaptation),            QK_ENTRY(rotor_output),         QK_ENTRY(full_step),
 };
 }  // namespace

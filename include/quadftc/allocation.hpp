@@ -22,6 +22,7 @@
 #include <Eigen/LU>
 
 #include "quadftc/detail/compiler.hpp"
+#include "quadftc/mixer.hpp"
 #include "quadftc/params.hpp"
 #include "quadftc/status.hpp"
 #include "quadftc/types.hpp"
@@ -190,6 +191,139 @@ template <typename Scalar>
   return {all_finite(fallback) ? fallback : Vec4<Scalar>::Zero(), Status::allocation_singular};
 }
 
+/// Threshold of solve_rank_one: every alpha_s must exceed it, and so must the magnitude of
+/// the Sherman-Morrison denominator 1 + q^T M^-1 e4 (dimensionless, docs/allocation.md
+/// "Rank-one solve"). For the + and X frames the denominator is (1/4) sum_s beta_s / alpha_s,
+/// at least 0.1 for alpha, beta in [0.1, 1], so this only trips for a column scaled nearly
+/// to zero or a mixer whose yaw row cancels its thrust-torque part; the LU path then decides.
+template <typename Scalar>
+[[nodiscard]] constexpr Scalar default_rank_one_threshold() noexcept {
+  return Scalar(1e-3);
+}
+
+/// M^-1 of a healthy mixer, computed once (construction, not the 1 kHz step), with the yaw
+/// row M2 of M that the rank-one update of eq. (15) needs.
+template <typename Scalar>
+struct MixerInverse {
+  Mat4<Scalar> mixer;      ///< M (kept for the LU fallback and for B omega_sq)
+  Mat4<Scalar> inverse;    ///< M^-1 (zero when M is not invertible)
+  bool regular = false;    ///< |det(D M)| above default_determinant_threshold (D: 1 / row l1 norms)
+
+  MixerInverse() noexcept : mixer(Mat4<Scalar>::Zero()), inverse(Mat4<Scalar>::Zero()) {}
+  /// Inverts D M (rows scaled by their l1 norms, as solve_generic does) and undoes D.
+  explicit MixerInverse(const Mat4<Scalar>& m) noexcept : mixer(m), inverse(Mat4<Scalar>::Zero()) {
+    const Vec4<Scalar> l1 = m.cwiseAbs().rowwise().sum();
+    bool usable = all_finite(m);
+    for (int i = 0; i < 4; ++i) usable = usable && l1(i) > std::numeric_limits<Scalar>::min();
+    if (!usable) return;
+    const Vec4<Scalar> d = l1.cwiseInverse();
+    Mat4<Scalar> inv = Mat4<Scalar>::Zero();
+    Scalar det = Scalar(0);
+    bool invertible = false;
+    (d.asDiagonal() * m).eval().computeInverseAndDetWithCheck(inv, det, invertible, Scalar(0));
+    regular = invertible && std::abs(det) > default_determinant_threshold<Scalar>() && all_finite(inv);
+    if (regular) inverse = inv * d.asDiagonal();
+  }
+};
+
+namespace detail {
+
+/// The per-(alpha, beta) pieces of B(alpha, beta)^-1 by Sherman-Morrison. With
+/// A = M diag(alpha), u = e4 and v = M2 o (beta - alpha), B = A + u v^T (eq. 15) and
+///   B^-1 w = A^-1 w - A^-1 e4 (v^T A^-1 w) / (1 + v^T A^-1 e4),
+/// A^-1 = diag(1 / alpha) M^-1. Writing g = M^-1 w, q_s = M2_s (beta_s - alpha_s) / alpha_s
+/// and c = M^-1 e4: B^-1 w = diag(1 / alpha) (g - c (q^T g) / (1 + q^T c)).
+/// docs/allocation.md "Rank-one solve".
+template <typename Scalar>
+struct RankOnePieces {
+  Vec4<Scalar> inv_alpha;  ///< 1 / alpha_s
+  Vec4<Scalar> q;          ///< M2_s (beta_s - alpha_s) / alpha_s
+  Scalar inv_denom;        ///< 1 / (1 + q^T c)
+  bool regular;            ///< M regular, every alpha_s and |1 + q^T c| above the threshold;
+                           ///< the other members are meaningful only when true
+};
+
+/// Smallest entry (branch-free selects); NaN entries make it NaN or skip, so callers test
+/// `min4(x) > t`, which a NaN entry can only fail through the finiteness test of the result.
+template <typename Scalar>
+[[nodiscard]] inline Scalar min4(const Vec4<Scalar>& x) noexcept {
+  const Scalar a = x(0) < x(1) ? x(0) : x(1);
+  const Scalar b = x(2) < x(3) ? x(2) : x(3);
+  return a < b ? a : b;
+}
+
+template <typename Scalar>
+[[nodiscard]] inline RankOnePieces<Scalar> rank_one_pieces(const MixerInverse<Scalar>& m, const Vec4<Scalar>& alpha,
+                                                           const Vec4<Scalar>& beta, Scalar threshold) noexcept {
+  RankOnePieces<Scalar> p;
+  // A NaN alpha_s passes the min test when another entry is smaller (x < NaN is false), so
+  // the reciprocals below become NaN and the caller's finiteness test of the solution fails.
+  p.regular = m.regular && min4(alpha) > threshold;
+  if (!p.regular) return p;
+  QUADFTC_UNROLL4
+  for (int s = 0; s < 4; ++s) {
+    p.inv_alpha(s) = Scalar(1) / alpha(s);
+    p.q(s) = m.mixer(3, s) * (beta(s) - alpha(s)) * p.inv_alpha(s);
+  }
+  const Scalar denom = Scalar(1) + p.q(0) * m.inverse(0, 3) + p.q(1) * m.inverse(1, 3) +
+                       p.q(2) * m.inverse(2, 3) + p.q(3) * m.inverse(3, 3);
+  p.regular = std::abs(denom) > threshold;  // false for NaN (a non-finite beta)
+  if (!p.regular) return p;
+  p.inv_denom = Scalar(1) / denom;
+  return p;
+}
+
+/// True when every entry is finite: x - x is 0 for a finite x and NaN otherwise (branch-free).
+template <typename Scalar>
+[[nodiscard]] inline bool finite4(const Vec4<Scalar>& x) noexcept {
+  return ((x(0) - x(0)) + (x(1) - x(1))) + ((x(2) - x(2)) + (x(3) - x(3))) == Scalar(0);
+}
+
+/// B^-1 rhs with the pieces of rank_one_pieces (29 multiply-adds).
+template <typename Scalar>
+[[nodiscard]] inline Vec4<Scalar> apply_rank_one(const MixerInverse<Scalar>& m, const RankOnePieces<Scalar>& p,
+                                                 const Vec4<Scalar>& rhs) noexcept {
+  Vec4<Scalar> g;
+  QUADFTC_UNROLL4
+  for (int i = 0; i < 4; ++i) {
+    g(i) = m.inverse(i, 0) * rhs(0) + m.inverse(i, 1) * rhs(1) + m.inverse(i, 2) * rhs(2) + m.inverse(i, 3) * rhs(3);
+  }
+  const Scalar kg = (p.q(0) * g(0) + p.q(1) * g(1) + p.q(2) * g(2) + p.q(3) * g(3)) * p.inv_denom;
+  Vec4<Scalar> x;
+  QUADFTC_UNROLL4
+  for (int i = 0; i < 4; ++i) x(i) = (g(i) - m.inverse(i, 3) * kg) * p.inv_alpha(i);
+  return x;
+}
+
+}  // namespace detail
+
+/// The LU path of solve_rank_one, out of line: B(alpha, beta) formed and solved by
+/// solve_structured.
+template <typename Scalar>
+QUADFTC_COLD SolveResult<Scalar> solve_rank_one_fallback(const MixerInverse<Scalar>& m, const Vec4<Scalar>& alpha,
+                                                         const Vec4<Scalar>& beta, const Vec4<Scalar>& w) noexcept {
+  return solve_structured<Scalar>(faulted_effectiveness<Scalar, 4>(m.mixer, alpha, beta), w);
+}
+
+/// Solve B(alpha, beta) Omega_bar = w with B = M diag(alpha) + e4 (M2 o (beta - alpha))^T
+/// (eq. 15) by the Sherman-Morrison formula on the precomputed M^-1: 5 divisions and about
+/// 50 multiply-adds, for any invertible M ("+", "X" or another frame). When an alpha_s or the
+/// denominator is at or below threshold (default_rank_one_threshold), M was not invertible,
+/// or the result is not finite, the answer is solve_structured's on B(alpha, beta) itself
+/// (LU, then its own fallback). The result is not limited to the rotor range.
+/// @note Eqs. (15) and (28) of the paper; docs/allocation.md "Rank-one solve".
+template <typename Scalar>
+[[nodiscard]] inline SolveResult<Scalar> solve_rank_one(
+    const MixerInverse<Scalar>& m, const Vec4<Scalar>& alpha, const Vec4<Scalar>& beta, const Vec4<Scalar>& w,
+    Scalar threshold = default_rank_one_threshold<Scalar>()) noexcept {
+  const detail::RankOnePieces<Scalar> p = detail::rank_one_pieces(m, alpha, beta, threshold);
+  if (p.regular) {
+    const Vec4<Scalar> x = detail::apply_rank_one(m, p, w);
+    if (detail::finite4(x)) return {x, Status::ok};
+  }
+  return solve_rank_one_fallback(m, alpha, beta, w);
+}
+
 /// Which demand gives way first when the rotor limits cannot meet all of w.
 enum class AxisPriority : std::uint8_t {
   /// Default (PX4 sequential desaturation, ArduPilot): keep roll/pitch, shift collective
@@ -237,9 +371,26 @@ template <typename Scalar>
 struct AxisSplit {
   Vec4<Scalar> thrust_dir;   ///< P e_1: squared speeds per newton of U, zero torque
   Vec4<Scalar> roll_pitch;   ///< P (0, tau_phi, tau_theta, 0)
-  Vec4<Scalar> yaw;          ///< P (0, 0, 0, tau_psi)
+  Vec4<Scalar> yaw_dir;      ///< P e_4: squared speeds per N m of tau_psi (0 when yaw is given up)
+  Vec4<Scalar> yaw;          ///< tau_psi yaw_dir
   Vec4<Scalar> inv_thrust;   ///< 1 / thrust_dir_s for rotors the shift moves, else 0
+  Vec4<Scalar> inv_yaw;      ///< 1 / yaw_dir_s for rotors a yaw shift moves, else 0
 };
+
+/// 1 / dir_s where |dir_s| is above 1e-4 max_s |dir_s|, else 0 (a rotor the shift along dir
+/// does not move).
+template <typename Scalar>
+[[nodiscard]] inline Vec4<Scalar> shift_reciprocals(const Vec4<Scalar>& dir) noexcept {
+  const Scalar d_max = dir.cwiseAbs().maxCoeff();
+  Vec4<Scalar> inv;
+  for (int i = 0; i < 4; ++i) {
+    const Scalar d = dir(i);
+    const bool moved = std::abs(d) > Scalar(1e-4) * d_max;
+    const Scalar divisor = moved ? d : Scalar(1);  // never divide by a vanishing entry
+    inv(i) = moved ? Scalar(1) / divisor : Scalar(0);
+  }
+  return inv;
+}
 
 /// Per-rotor bounds on a collective shift k: lo <= base_s + gain dir_s + k t_s <= hi gives
 /// k in [lower_s(gain), upper_s(gain)], each affine in gain: value = c - gain * slope.
@@ -348,71 +499,133 @@ class Allocator {
   /// thrust_reduced / roll_pitch_reduced / yaw_reduced (that part of w is in unallocated
   /// beyond rounding), bad_params (see the constructor).
   [[nodiscard]] Allocation<Scalar> allocate(const Mat4<Scalar>& b, const Vec4<Scalar>& w) const noexcept {
-    const Scalar lo = params_.omega_sq_min;
-    const Scalar hi = params_.omega_sq_max;
     Status status = params_ok_ ? Status::ok : Status::bad_params;
+    const Vec4<Scalar> demand = finite_demand(w, status);
+    const detail::StructuredLu<Scalar> f = detail::factor_structured(b, default_pivot_threshold<Scalar>());
+    if (!f.regular) return allocate_singular(b, demand, status);
+    // A regular B is finite (a NaN or infinite entry fails a pivot test), so its row norms
+    // are the factor's.
+    const auto solve = [&f](const Vec4<Scalar>& rhs) { return detail::substitute(f, rhs); };
+    return allocate_with(solve, true, b, f.row_l1, demand, status);
+  }
 
+  /// The same allocation for B(alpha, beta) of eq. (15) given by its fault factors, solved
+  /// by the rank-one update of the precomputed M^-1 (solve_rank_one); alpha_s or the
+  /// Sherman-Morrison denominator at or below default_rank_one_threshold gives the LU path
+  /// of allocate(B, w) on B(alpha, beta). Same output and status bits as allocate(B, w).
+  /// @note Eq. (15) of the paper; docs/allocation.md "Rank-one solve".
+  [[nodiscard]] Allocation<Scalar> allocate(const MixerInverse<Scalar>& m, const Vec4<Scalar>& alpha,
+                                            const Vec4<Scalar>& beta, const Vec4<Scalar>& w) const noexcept {
+    const detail::RankOnePieces<Scalar> p =
+        detail::rank_one_pieces(m, alpha, beta, default_rank_one_threshold<Scalar>());
+    const Mat4<Scalar> b = faulted_effectiveness<Scalar, 4>(m.mixer, alpha, beta);
+    if (!p.regular) return allocate_lu(b, w);
+    Status status = params_ok_ ? Status::ok : Status::bad_params;
+    const Vec4<Scalar> demand = finite_demand(w, status);
+    const auto solve = [&m, &p](const Vec4<Scalar>& rhs) { return detail::apply_rank_one(m, p, rhs); };
+    return allocate_with(solve, true, b, detail::row_l1(b), demand, status);
+  }
+
+ private:
+  /// w with every non-finite entry replaced by 0 (Status::bad_demand).
+  [[nodiscard]] static Vec4<Scalar> finite_demand(const Vec4<Scalar>& w, Status& status) noexcept {
     Vec4<Scalar> demand;
     for (int i = 0; i < 4; ++i) {
       const bool finite = std::isfinite(w(i));
       demand(i) = finite ? w(i) : Scalar(0);
       if (!finite) status |= Status::bad_demand;
     }
+    return demand;
+  }
 
-    const detail::StructuredLu<Scalar> f = detail::factor_structured(b, default_pivot_threshold<Scalar>());
-    Mat4<Scalar> sanitized_b;  // only filled (and used) when B is singular or non-finite
-    if (!f.regular) sanitized_b = detail::sanitized(b);
-    const Mat4<Scalar>& b_used = f.regular ? b : sanitized_b;
-    // A regular B is finite (a NaN or infinite entry fails a pivot test), so its row norms
-    // are the factor's.
-    const Vec4<Scalar> l1 = f.regular ? f.row_l1 : detail::row_l1(b_used);
-    const Vec4<Scalar> limited = limit_demand(l1, demand, hi);
-    const Scalar eps = std::numeric_limits<Scalar>::epsilon();
-    const Scalar speed_tol = Scalar(64) * eps * (hi > Scalar(1) ? hi : Scalar(1));
-    const auto within = [lo, hi, speed_tol](const Vec4<Scalar>& x) {
-      bool in = true;
-      for (int i = 0; i < 4; ++i) in = in && x(i) >= lo - speed_tol && x(i) <= hi + speed_tol;  // NaN: false
-      return in;
-    };
+  /// Tolerance of the range tests: rounding of a squared speed near the ceiling.
+  [[nodiscard]] Scalar speed_tolerance() const noexcept {
+    const Scalar hi = params_.omega_sq_max;
+    return Scalar(64) * std::numeric_limits<Scalar>::epsilon() * (hi > Scalar(1) ? hi : Scalar(1));
+  }
 
-    // The common case: the exact solution, one substitution, fits the range (up to rounding).
+  /// Every entry of x in [lo, hi] up to speed_tolerance (NaN: false).
+  [[nodiscard]] bool in_range(const Vec4<Scalar>& x) const noexcept {
+    const Scalar tol = speed_tolerance();
+    bool in = true;
+    for (int i = 0; i < 4; ++i) in = in && x(i) >= params_.omega_sq_min - tol && x(i) <= params_.omega_sq_max + tol;
+    return in;
+  }
+
+  /// The LU path of the rank-one allocate, out of line.
+  QUADFTC_COLD Allocation<Scalar> allocate_lu(const Mat4<Scalar>& b, const Vec4<Scalar>& w) const noexcept {
+    return allocate(b, w);
+  }
+
+  /// Singular or non-finite B: the fallback directions of the sanitised B, out of line.
+  QUADFTC_COLD Allocation<Scalar> allocate_singular(const Mat4<Scalar>& b, const Vec4<Scalar>& demand,
+                                                    Status status) const noexcept {
+    const Mat4<Scalar> sanitized_b = detail::sanitized(b);
+    const auto none = [](const Vec4<Scalar>&) { return Vec4<Scalar>::Zero().eval(); };
+    return allocate_with(none, false, sanitized_b, detail::row_l1(sanitized_b), demand, status);
+  }
+
+  /// Per-axis directions from the solver: thrust per newton, the roll/pitch demand, yaw per
+  /// N m. False when one is not finite.
+  template <class Solve>
+  [[nodiscard]] static bool split_axes(const Solve& solve, const Vec4<Scalar>& limited,
+                                       detail::AxisSplit<Scalar>& split) noexcept {
+    split.thrust_dir = solve(Vec4<Scalar>::UnitX().eval());
+    split.roll_pitch = solve(Vec4<Scalar>(Scalar(0), limited(1), limited(2), Scalar(0)));
+    split.yaw_dir = solve(Vec4<Scalar>::UnitW().eval());
+    return all_finite(split.thrust_dir) && all_finite(split.roll_pitch) && all_finite(split.yaw_dir);
+  }
+
+  /// Directions of detail::fallback_directions (yaw given up), out of line.
+  QUADFTC_COLD static void fallback_split(const Mat4<Scalar>& b, const Vec4<Scalar>& limited,
+                                          detail::AxisSplit<Scalar>& split) noexcept {
+    const Mat4<Scalar> p = detail::fallback_directions(b);
+    split.thrust_dir = p.col(0);
+    split.roll_pitch = p.col(1) * limited(1) + p.col(2) * limited(2);
+    split.yaw_dir = Vec4<Scalar>::Zero();
+  }
+
+  /// The steps after the factorisation: limit the demand, take the exact solution when it
+  /// fits the range, else split it into per-axis directions and fit them by priority; then
+  /// clip and report. b_used is finite (B, or B sanitised when `regular` is false).
+  template <class Solve>
+  [[nodiscard]] Allocation<Scalar> allocate_with(const Solve& solve, bool regular, const Mat4<Scalar>& b_used,
+                                                 const Vec4<Scalar>& l1, const Vec4<Scalar>& demand,
+                                                 Status status) const noexcept {
+    const Vec4<Scalar> limited = limit_demand(l1, demand, params_.omega_sq_max);
+    // The common case: the exact solution, one solve, fits the range (up to rounding).
     Vec4<Scalar> fitted = Vec4<Scalar>::Zero();
     bool outside = true;
-    if (f.regular) {
-      fitted = detail::substitute(f, limited);
-      outside = !within(fitted);
+    if (regular) {
+      fitted = solve(limited);
+      outside = !in_range(fitted);
     }
     if (outside) {
-      // Per-axis directions from the same factors (the fallback when singular), then the
+      // Per-axis directions from the same solver (the fallback when singular), then the
       // exact solution again as their sum, or the priority sequence when it does not fit.
       detail::AxisSplit<Scalar> split;
-      bool regular = f.regular;
-      if (regular) {
-        split.thrust_dir = detail::substitute(f, Vec4<Scalar>::UnitX().eval());
-        split.roll_pitch = detail::substitute(f, Vec4<Scalar>(Scalar(0), limited(1), limited(2), Scalar(0)));
-        split.yaw = detail::substitute(f, Vec4<Scalar>(Scalar(0), Scalar(0), Scalar(0), limited(3)));
-        regular = all_finite(split.thrust_dir) && all_finite(split.roll_pitch) && all_finite(split.yaw);
-      }
-      if (!regular) {
+      if (!(regular && split_axes(solve, limited, split))) {
         status |= Status::allocation_singular;
-        const Mat4<Scalar> p = detail::fallback_directions(b);
-        split.thrust_dir = p.col(0);
-        split.roll_pitch = p.col(1) * limited(1) + p.col(2) * limited(2);
-        split.yaw = Vec4<Scalar>::Zero();
+        fallback_split(b_used, limited, split);
       }
-      const Scalar t_max = split.thrust_dir.cwiseAbs().maxCoeff();
-      for (int i = 0; i < 4; ++i) {
-        const Scalar t = split.thrust_dir(i);
-        const bool moved = std::abs(t) > Scalar(1e-4) * t_max;
-        const Scalar divisor = moved ? t : Scalar(1);  // never divide by a vanishing entry
-        split.inv_thrust(i) = moved ? Scalar(1) / divisor : Scalar(0);
-      }
+      split.yaw = split.yaw_dir * limited(3);
+      split.inv_thrust = detail::shift_reciprocals(split.thrust_dir);
+      split.inv_yaw = detail::shift_reciprocals(split.yaw_dir);
       const Vec4<Scalar> thrust = split.thrust_dir * limited(0);
       const Vec4<Scalar> exact = thrust + split.roll_pitch + split.yaw;
-      outside = !within(exact);
-      fitted = outside ? fit(thrust, split, lo, hi) : exact;
+      outside = !in_range(exact);
+      fitted = outside ? fit(thrust, split, limited(3)) : exact;
     }
+    return clip_and_report(b_used, l1, demand, fitted, outside, status);
+  }
 
+  /// Clip to the range; unallocated demand; saturated rotors; which axes fell short.
+  [[nodiscard]] Allocation<Scalar> clip_and_report(const Mat4<Scalar>& b_used, const Vec4<Scalar>& l1,
+                                                   const Vec4<Scalar>& demand, const Vec4<Scalar>& fitted,
+                                                   bool outside, Status status) const noexcept {
+    const Scalar lo = params_.omega_sq_min;
+    const Scalar hi = params_.omega_sq_max;
+    const Scalar speed_tol = speed_tolerance();
     Allocation<Scalar> out;
     for (int i = 0; i < 4; ++i) out.omega_sq(i) = clamp(fitted(i), lo, hi);
     out.unallocated = demand - b_used * out.omega_sq;
@@ -420,7 +633,6 @@ class Allocator {
     for (int i = 0; i < 4; ++i) {
       if (!std::isfinite(out.unallocated(i))) out.unallocated(i) = demand(i);
     }
-
     // Flags: the exact solution left the range; axes whose demand was not met.
     out.saturated = 0u;
     if (outside) {
@@ -430,6 +642,7 @@ class Allocator {
         if (at_limit) out.saturated = static_cast<std::uint8_t>(out.saturated | (1u << i));
       }
     }
+    const Scalar eps = std::numeric_limits<Scalar>::epsilon();
     const Vec4<Scalar> axis_scale = l1 * hi;
     const auto short_of = [&](int i) {
       return std::abs(out.unallocated(i)) > Scalar(256) * eps * (axis_scale(i) + std::abs(demand(i)));
@@ -441,7 +654,6 @@ class Allocator {
     return out;
   }
 
- private:
   /// Scale |U| and |tau_psi|, and (tau_phi, tau_theta) jointly, down to twice what the rotor
   /// range can give on that axis (sum_s |B_is| max). Beyond that the demand is infeasible
   /// anyway, and the fitted command depends only on the direction of the roll/pitch and
@@ -465,8 +677,11 @@ class Allocator {
   }
 
   /// The priority sequence; returns the squared speeds before the final clip.
-  [[nodiscard]] Vec4<Scalar> fit(const Vec4<Scalar>& thrust, const detail::AxisSplit<Scalar>& split, Scalar lo,
-                                 Scalar hi) const noexcept {
+  [[nodiscard]] Vec4<Scalar> fit(const Vec4<Scalar>& thrust, const detail::AxisSplit<Scalar>& split,
+                                 Scalar tau_psi) const noexcept {
+    const Scalar lo = params_.omega_sq_min;
+    const Scalar hi = params_.omega_sq_max;
+    static_cast<void>(tau_psi);
     const Vec4<Scalar>& inv_t = split.inv_thrust;
     const Vec4<Scalar> no_shift = Vec4<Scalar>::Zero();
     switch (params_.priority) {
