@@ -18,7 +18,7 @@ endforeach()
 
 # The closed-loop campaigns fly minutes of simulated flight; with Eigen at -O0 that takes
 # many minutes, so they are optimised in Debug too (asserts stay on).
-foreach(heavy test_campaign test_adversarial)
+foreach(heavy test_campaign test_adversarial test_sim_yaw_trade)
   if(TARGET ${heavy})
     target_compile_options(${heavy} PRIVATE $<$<CONFIG:Debug>:-O2>)
   endif()

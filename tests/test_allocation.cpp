@@ -63,6 +63,52 @@ void expect_vec_near(const Vec4<Scalar>& a, const Vec4<Scalar>& b, Scalar tol) {
   for (int i = 0; i < 4; ++i) EXPECT_NEAR(a(i), b(i), tol) << "component " << i;
 }
 
+
+/// Brute-force references (double, Eigen's own inverse): the interval of collective U for
+/// which B^-1 (U, tau_phi, tau_theta, tau_psi) lies in [lo, hi]^4, and the largest U over a
+/// grid of 1601 yaw torques spanning twice the yaw reach (a lower bound of the true largest U).
+struct UInterval {
+  double lo, hi;
+  bool feasible;
+};
+inline UInterval thrust_interval(const Eigen::Matrix4d& inv, double tau_phi, double tau_theta, double tau_psi,
+                          double lo, double hi);
+template <typename Scalar>
+UInterval thrust_interval(const Mat4<Scalar>& b, double /*unused*/, double tau_phi, double tau_theta,
+                          double tau_psi, double lo, double hi) {
+  const Eigen::Matrix4d inv = b.template cast<double>().inverse();
+  return thrust_interval(inv, tau_phi, tau_theta, tau_psi, lo, hi);
+}
+inline UInterval thrust_interval(const Eigen::Matrix4d& inv, double tau_phi, double tau_theta, double tau_psi,
+                          double lo, double hi) {
+  UInterval u{-1e300, 1e300, true};
+  for (int s = 0; s < 4; ++s) {
+    const double* row = inv.data() + s;  // column-major: entry (s, j) at row[4 j]
+    const double rest = row[4] * tau_phi + row[8] * tau_theta + row[12] * tau_psi;
+    const double c = row[0];
+    if (std::abs(c) < 1e-300) {
+      u.feasible = u.feasible && rest >= lo && rest <= hi;
+      continue;
+    }
+    const double a = (lo - rest) / c, z = (hi - rest) / c;
+    u.lo = std::max(u.lo, std::min(a, z));
+    u.hi = std::min(u.hi, std::max(a, z));
+  }
+  u.feasible = u.feasible && u.lo <= u.hi;
+  return u;
+}
+template <typename Scalar>
+double max_thrust_any_yaw(const Mat4<Scalar>& b, double tau_phi, double tau_theta, double lo, double hi) {
+  const double reach = double(b.row(3).cwiseAbs().sum()) * hi;
+  const Eigen::Matrix4d inv = b.template cast<double>().inverse();
+  double best = -1e300;
+  for (int k = -800; k <= 800; ++k) {
+    const UInterval u = thrust_interval(inv, tau_phi, tau_theta, reach * k / 400.0, lo, hi);
+    if (u.feasible) best = std::max(best, u.hi);
+  }
+  return best;
+}
+
 TYPED_TEST(AllocationTest, StructuredSolveMatchesHandInverseOfPlusFrame) {
   using S = TypeParam;
   const auto v = quadftc::presets::paper_testbed<S>();
@@ -183,12 +229,22 @@ TYPED_TEST(AllocationTest, CollectiveShiftedToKeepRollPitch) {
   const Mat4<S> b = this->unit_plus();
   const Vec4<S> w(S(36), S(4), S(0), S(0));  // exact: (9, 7, 9, 11)
   const S tol = per_type<S>(1e-5, 1e-12);
-  for (const AxisPriority p : {AxisPriority::roll_pitch_thrust_yaw, AxisPriority::roll_pitch_yaw_thrust}) {
-    const auto a = this->unit_allocator(p).allocate(b, w);
+  {
+    // Yaw before thrust: roll 4 kept, yaw 0 kept, U lowered to 32.
+    const auto a = this->unit_allocator(AxisPriority::roll_pitch_yaw_thrust).allocate(b, w);
     expect_vec_near<S>(a.omega_sq, Vec4<S>(S(8), S(6), S(8), S(10)), tol);  // roll 4 kept, U = 32
     expect_vec_near<S>(a.unallocated, Vec4<S>(S(4), S(0), S(0), S(0)), tol);
     EXPECT_EQ(a.status, Status::thrust_reduced | Status::rotor_saturated);
     EXPECT_EQ(a.saturated, 0b1000u);
+  }
+  {
+    // Thrust before yaw: U = 36 and roll 4 kept by a yaw torque y: rotors 1, 3 at 9 - y/2,
+    // rotor 4 at 11 + y/2 <= 10 needs y <= -2, rotors 1, 3 <= 10 need y >= -2: y = -2.
+    const auto a = this->unit_allocator(AxisPriority::roll_pitch_thrust_yaw).allocate(b, w);
+    expect_vec_near<S>(a.omega_sq, Vec4<S>(S(10), S(6), S(10), S(10)), tol);
+    expect_vec_near<S>(a.unallocated, Vec4<S>(S(0), S(0), S(0), S(2)), tol);
+    EXPECT_EQ(a.status, Status::yaw_reduced | Status::rotor_saturated);
+    EXPECT_EQ(a.saturated, 0b1101u);
   }
   // Thrust first: U = 36 kept (mean 9), roll scaled: 9 + 2g = 10, g = 1/2.
   const auto a = this->unit_allocator(AxisPriority::thrust_roll_pitch_yaw).allocate(b, w);
@@ -257,18 +313,31 @@ TYPED_TEST(AllocationTest, FaultedSaturationKeepsDemandDirectionsAndActiveLimits
         const S cross = achieved(1) * w(2) - achieved(2) * w(1);
         EXPECT_LE(std::abs(cross), per_type<S>(1e-4, 1e-10) * scale(1) * scale(2));
         EXPECT_GE(achieved(1) * w(1) + achieved(2) * w(2), -per_type<S>(1e-4, 1e-10) * scale(1) * scale(2));
-        // Yaw achieved is a multiple in [0, 1] of the demand.
+        // Yaw achieved is a multiple in [0, 1] of the demand -- unless thrust ranks above yaw
+        // and yaw torque was traded for collective thrust (docs/allocation.md "Yaw traded for
+        // thrust"); then U is at least what the best yaw torque of a brute-force search allows.
         const S yaw_tol = per_type<S>(1e-4, 1e-10) * scale(3);
-        EXPECT_LE(std::abs(achieved(3)), std::abs(w(3)) + yaw_tol);
-        EXPECT_GE(achieved(3) * w(3), -yaw_tol * std::abs(w(3)));
-        // Thrust-first keeps U whenever U is within [0, max collective] (lo = 0 here).
-        if (p == AxisPriority::roll_pitch_thrust_yaw && !with_yaw) {
-          // Optimality of the roll/pitch gain with a free collective shift: when it was
-          // reduced, one rotor sits on each limit (else a larger gain would fit).
-          if (has(a.status, Status::roll_pitch_reduced)) {
-            EXPECT_LE(a.omega_sq.minCoeff(), speed_tol);
-            EXPECT_GE(a.omega_sq.maxCoeff(), hi - speed_tol);
-          }
+        const bool yaw_in_segment = std::abs(achieved(3)) <= std::abs(w(3)) + yaw_tol &&
+                                    achieved(3) * w(3) >= -yaw_tol * std::abs(w(3));
+        if (p == AxisPriority::roll_pitch_yaw_thrust) {
+          EXPECT_TRUE(yaw_in_segment) << achieved(3) << " of " << w(3);
+        } else if (!yaw_in_segment) {
+          // Thrust first fits U at zero roll/pitch; roll/pitch first fits U around the
+          // roll/pitch it achieved.
+          const bool thrust_first = p == AxisPriority::thrust_roll_pitch_yaw;
+          const double u_best = max_thrust_any_yaw(b, thrust_first ? 0.0 : double(achieved(1)),
+                                                   thrust_first ? 0.0 : double(achieved(2)), 0.0, double(hi));
+          EXPECT_GE(double(achieved(0)), std::min(double(w(0)), u_best) - double(per_type<S>(1e-3, 1e-8)) * double(scale(0)))
+              << "priority " << int(p) << " w " << w.transpose() << " achieved " << achieved.transpose() << " omega "
+              << a.omega_sq.transpose() << " status " << quadftc::bits(a.status);
+        }
+        if (p == AxisPriority::roll_pitch_thrust_yaw && !with_yaw && has(a.status, Status::roll_pitch_reduced)) {
+          // Optimality of the roll/pitch gain with a free collective shift at zero yaw: a
+          // slightly larger roll/pitch fits no collective.
+          const double grow = std::is_same<S, float>::value ? 1.01 : 1.0001;
+          EXPECT_FALSE(thrust_interval(b, 0.0, grow * double(achieved(1)), grow * double(achieved(2)), 0.0, 0.0,
+                                       double(hi))
+                           .feasible);
         }
         if (p == AxisPriority::roll_pitch_thrust_yaw && has(a.status, Status::yaw_reduced)) {
           // Yaw fitted without a shift: some rotor is on a limit.

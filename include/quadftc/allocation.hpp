@@ -327,12 +327,14 @@ template <typename Scalar>
 /// Which demand gives way first when the rotor limits cannot meet all of w.
 enum class AxisPriority : std::uint8_t {
   /// Default (PX4 sequential desaturation, ArduPilot): keep roll/pitch, shift collective
-  /// thrust to fit them, then add as much yaw as fits without touching thrust.
+  /// thrust to fit them; where the zero-yaw-torque collective falls short, trade yaw torque
+  /// for thrust; then the yaw torque closest to the demand that keeps that thrust.
   roll_pitch_thrust_yaw,
   /// Keep roll/pitch, then yaw, shifting collective thrust for both.
   roll_pitch_yaw_thrust,
-  /// Keep collective thrust (clamped to what equal-torque rotors can give), then fit as
-  /// much roll/pitch, then yaw, as the remaining margin allows.
+  /// Keep collective thrust (at zero roll/pitch torque, trading yaw torque for it where the
+  /// zero-yaw collective falls short), then fit as much roll/pitch, then yaw, as the
+  /// remaining margin allows.
   thrust_roll_pitch_yaw,
 };
 
@@ -614,7 +616,7 @@ class Allocator {
       const Vec4<Scalar> thrust = split.thrust_dir * limited(0);
       const Vec4<Scalar> exact = thrust + split.roll_pitch + split.yaw;
       outside = !in_range(exact);
-      fitted = outside ? fit(thrust, split, limited(3)) : exact;
+      fitted = outside ? fit(thrust, split) : exact;
     }
     return clip_and_report(b_used, l1, demand, fitted, outside, status);
   }
@@ -677,13 +679,10 @@ class Allocator {
   }
 
   /// The priority sequence; returns the squared speeds before the final clip.
-  [[nodiscard]] Vec4<Scalar> fit(const Vec4<Scalar>& thrust, const detail::AxisSplit<Scalar>& split,
-                                 Scalar tau_psi) const noexcept {
+  [[nodiscard]] Vec4<Scalar> fit(const Vec4<Scalar>& thrust, const detail::AxisSplit<Scalar>& split) const noexcept {
     const Scalar lo = params_.omega_sq_min;
     const Scalar hi = params_.omega_sq_max;
-    static_cast<void>(tau_psi);
     const Vec4<Scalar>& inv_t = split.inv_thrust;
-    const Vec4<Scalar> no_shift = Vec4<Scalar>::Zero();
     switch (params_.priority) {
       case AxisPriority::roll_pitch_yaw_thrust: {
         const Scalar g = detail::max_gain(thrust, split.roll_pitch, inv_t, lo, hi);
@@ -693,21 +692,45 @@ class Allocator {
         return rpy + detail::best_shift(rpy, inv_t, lo, hi) * split.thrust_dir;
       }
       case AxisPriority::thrust_roll_pitch_yaw: {
-        const Vec4<Scalar> t = thrust + detail::best_shift(thrust, inv_t, lo, hi) * split.thrust_dir;
-        const Scalar g = detail::max_gain(t, split.roll_pitch, no_shift, lo, hi);
-        const Vec4<Scalar> trp = t + g * split.roll_pitch;
-        const Scalar h = detail::max_gain(trp, split.yaw, no_shift, lo, hi);
-        return trp + h * split.yaw;
+        const Vec4<Scalar> t = hold_thrust(thrust, split);
+        // Roll/pitch at zero yaw when the thrust fits there; else yaw is already traded for
+        // thrust, and roll/pitch may use it too.
+        const Vec4<Scalar> no_shift = Vec4<Scalar>::Zero();
+        const Scalar g = detail::max_gain(t, split.roll_pitch, in_range(t) ? no_shift : split.inv_yaw, lo, hi);
+        return closest_yaw(t + g * split.roll_pitch, split);
       }
       case AxisPriority::roll_pitch_thrust_yaw:
       default: {
         const Scalar g = detail::max_gain(thrust, split.roll_pitch, inv_t, lo, hi);
-        const Vec4<Scalar> rp = thrust + g * split.roll_pitch;
-        const Vec4<Scalar> rpt = rp + detail::best_shift(rp, inv_t, lo, hi) * split.thrust_dir;
-        const Scalar h = detail::max_gain(rpt, split.yaw, no_shift, lo, hi);
-        return rpt + h * split.yaw;
+        return closest_yaw(hold_thrust(thrust + g * split.roll_pitch, split), split);
       }
     }
+  }
+
+  /// Thrust over yaw: the collective of `base` (no yaw in it) moved into the range. First
+  /// the shift k along thrust_dir closest to 0 that fits at zero yaw torque, as PX4 does;
+  /// then as much of k undone as a yaw torque along yaw_dir makes room for (max_gain with
+  /// the yaw direction as the free shift). Returns the point without yaw; closest_yaw adds
+  /// it. docs/allocation.md "Yaw traded for thrust".
+  [[nodiscard]] Vec4<Scalar> hold_thrust(const Vec4<Scalar>& base, const detail::AxisSplit<Scalar>& split) const noexcept {
+    const Scalar lo = params_.omega_sq_min;
+    const Scalar hi = params_.omega_sq_max;
+    const Scalar k = detail::best_shift(base, split.inv_thrust, lo, hi);
+    const Vec4<Scalar> shifted = base + k * split.thrust_dir;
+    if (k == Scalar(0)) return shifted;
+    const Vec4<Scalar> back = -k * split.thrust_dir;
+    return shifted + detail::max_gain(shifted, back, split.inv_yaw, lo, hi) * back;
+  }
+
+  /// p plus the yaw torque closest to the demand that keeps every rotor in range: the
+  /// largest fraction of the demand when p fits at zero yaw, else (yaw traded for thrust by
+  /// hold_thrust) the feasible yaw torque closest to the demand, whatever its sign.
+  [[nodiscard]] Vec4<Scalar> closest_yaw(const Vec4<Scalar>& p, const detail::AxisSplit<Scalar>& split) const noexcept {
+    const Scalar lo = params_.omega_sq_min;
+    const Scalar hi = params_.omega_sq_max;
+    if (in_range(p)) return p + detail::max_gain(p, split.yaw, Vec4<Scalar>::Zero().eval(), lo, hi) * split.yaw;
+    const Vec4<Scalar> target = p + split.yaw;
+    return target + detail::best_shift(target, split.inv_yaw, lo, hi) * split.yaw_dir;
   }
 
   AllocatorParams<Scalar> params_;
