@@ -1,5 +1,5 @@
 # Cortex-M7 images for QEMU's mps2-an500, built only through the m7 toolchain
-# (cmake --preset m7; scripts/m7.sh runs them):
+# (cmake --preset m7; scripts/m7.sh builds them and runs the tests of tests/m7):
 #   quadftc_m7_bench.elf   instructions per call and code size of every kernel (SysTick)
 #   quadftc_m7_trace.elf   each kernel once, for the executed-instruction trace (cycle estimate)
 #   quadftc_m7_exp1.elf    the closed-loop exp1 run (plant + AttitudeLoop), recovery metrics
@@ -61,15 +61,7 @@ if(EXISTS ${PROJECT_SOURCE_DIR}/examples/stm32f722/CMakeLists.txt)
   add_subdirectory(${PROJECT_SOURCE_DIR}/examples/stm32f722 ${CMAKE_BINARY_DIR}/examples/stm32f722)
 endif()
 
-# ctest: run the images under QEMU (exit status 0 from semihosting SYS_EXIT = pass).
-if(QUADFTC_QEMU_ARM)
-  enable_testing()
-  set(qemu_args -M mps2-an500 -icount shift=0 -nographic -monitor none -serial none
-      -semihosting-config enable=on,target=native -kernel)
-  add_test(NAME m7_bench COMMAND ${QUADFTC_QEMU_ARM} ${qemu_args} $<TARGET_FILE:quadftc_m7_bench>)
-  set_tests_properties(m7_bench PROPERTIES TIMEOUT 120 PASS_REGULAR_EXPRESSION "\"kernel\": \"quat_multiply\"")
-  if(TARGET quadftc_m7_exp1)
-    add_test(NAME m7_exp1 COMMAND ${QUADFTC_QEMU_ARM} ${qemu_args} $<TARGET_FILE:quadftc_m7_exp1>)
-    set_tests_properties(m7_exp1 PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "\"diverged\": false")
-  endif()
-endif()
+# The checks of these images (proofs, regression gate, closed-loop equivalence) are ctest
+# tests in tests/m7; this directory only builds what is measured.
+enable_testing()
+add_subdirectory(${PROJECT_SOURCE_DIR}/tests/m7 ${CMAKE_BINARY_DIR}/tests/m7)

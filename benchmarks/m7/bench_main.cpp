@@ -1,7 +1,8 @@
 // Instructions per call of each quadftc kernel on QEMU's mps2-an500 (Cortex-M7), run with
 //   qemu-system-arm -M mps2-an500 -icount shift=0 -nographic
 //     -semihosting-config enable=on,target=native -kernel quadftc_m7_bench.elf
-// One JSON line per kernel: {"kernel": ..., "instructions_per_call": N, "text_bytes": N}.
+// One JSON line per kernel: {"kernel": ..., "instructions_per_call": N, "text_bytes": N,
+// "state_bytes": N}, then the state breakdown of the full step (tests/m7 reads them).
 // Each kernel runs `calls_per_kernel` times, cycling through the varied input samples; the
 // cost of the same loop around an empty function is subtracted.
 
@@ -44,7 +45,7 @@ int image_main() {
     const auto text_bytes = static_cast<std::uint32_t>(k->text_end - k->text_begin);
     line.clear();
     line.text("{\"kernel\": \"").text(k->name).text("\", \"instructions_per_call\": ").u32(per_call);
-    line.text(", \"text_bytes\": ").u32(text_bytes).text("}\n");
+    line.text(", \"text_bytes\": ").u32(text_bytes).text(", \"state_bytes\": ").u32(k->state_bytes).text("}\n");
     semihosting::write(line.c_str());
   }
   line.clear();

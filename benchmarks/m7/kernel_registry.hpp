@@ -15,6 +15,7 @@ struct Kernel {
   KernelFn run;
   const char* text_begin;
   const char* text_end;
+  std::uint32_t state_bytes;  ///< sizeof the objects the kernel keeps between calls (0: none)
 };
 
 #define QK_SECTION_SYMBOLS(name) extern "C" const char __start_qk_##name[], __stop_qk_##name[];
@@ -23,7 +24,9 @@ struct Kernel {
   QK_SECTION_SYMBOLS(name) \
   [[gnu::noinline, gnu::flatten, gnu::section("qk_" #name)]] void qk_##name(std::uint32_t i) noexcept
 
-#define QK_ENTRY(name) Kernel{#name, qk_##name, __start_qk_##name, __stop_qk_##name}
+#define QK_ENTRY(name) Kernel{#name, qk_##name, __start_qk_##name, __stop_qk_##name, 0u}
+#define QK_ENTRY_STATE(name, bytes) \
+  Kernel{#name, qk_##name, __start_qk_##name, __stop_qk_##name, static_cast<std::uint32_t>(bytes)}
 
 /// Number of distinct input samples the kernels cycle through (a power of two).
 constexpr std::uint32_t sample_count = 256u;

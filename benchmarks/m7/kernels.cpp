@@ -55,6 +55,7 @@ struct Samples {
   Vec4<float> omega_sq[sample_count];       // squared speeds [rpm^2], some out of range
   Vec3<float> hover_gyro[sample_count];   // near hover: |omega| <= 0.5 rad/s ...
   Vec3<float> hover_accel[sample_count];  // ... and attitudes within 0.1 rad of level
+  Vec3<float> hover_mag[sample_count];    // Earth field at those attitudes
   quadftc::LawOutput<float> law[sample_count];           // adaptive law output for q, omega
   quadftc::Allocation<float> allocation[sample_count];   // its allocation with B_hat
 };
@@ -75,6 +76,14 @@ FullStep full(quadftc::AdaptiveFtc<float>(vehicle, quadftc::presets::tuned_gains
               quadftc::allocator_params<float>(vehicle),
               quadftc::RotorOutput<float>(quadftc::presets::paper_pwm<float>(), vehicle), {},
               2000.0f * quadftc::Constants<float>::deg_to_rad());  // MPU-9250 FS_SEL = 3
+
+// The paper's pipeline (Sec. 4-5): 9-axis Madgwick, adaptive backstepping with the
+// gradient law of eqs. (29)-(30), allocation, eq. (35) output; no gyro range (the paper has
+// no clip handling).
+FullStep paper(quadftc::AdaptiveFtc<float>(vehicle, quadftc::presets::tuned_gains<float>(),
+                                           quadftc::presets::tuned_adaptation<float>(), mixer),
+               quadftc::allocator_params<float>(vehicle),
+               quadftc::RotorOutput<float>(quadftc::presets::paper_pwm<float>(), vehicle));
 
 const quadftc::RotorOutput<float> rotor_output(quadftc::presets::paper_pwm<float>(), vehicle);
 
@@ -112,9 +121,9 @@ void prepare_samples() noexcept {
     for (int s = 0; s < 4; ++s) samples.omega_sq[i](s) = uniform(-0.05f, 1.1f) * max_sq;
 
     samples.hover_gyro[i] = uniform_vec3(-0.5f, 0.5f);
-    samples.hover_accel[i] = quadftc::rotation_matrix<float>(random_attitude(0.1f)).transpose() *
-                                 Vec3<float>(0.0f, 0.0f, -vehicle.gravity_mps2) +
-                             uniform_vec3(-0.3f, 0.3f);
+    const quadftc::Mat3<float> hover_to_body = quadftc::rotation_matrix<float>(random_attitude(0.1f)).transpose();
+    samples.hover_accel[i] = hover_to_body * Vec3<float>(0.0f, 0.0f, -vehicle.gravity_mps2) + uniform_vec3(-0.3f, 0.3f);
+    samples.hover_mag[i] = hover_to_body * Vec3<float>(0.2f, 0.0f, 0.4f);
 
     // Small attitude errors and rates, as in flight, for the adaptation kernel.
     const quadftc::VehicleState<float> state{random_attitude(0.05f), uniform_vec3(-0.5f, 0.5f), 0.0f, 0.0f};
@@ -222,6 +231,14 @@ QK_DEFINE(full_step) {
                             r.compare_ticks[3]);
 }
 
+// The paper's pipeline, AttitudeLoop::step with a 9-axis sample, level setpoint.
+QK_DEFINE(full_step_paper) {
+  const quadftc::ImuSample<float> imu{samples.hover_gyro[i], samples.hover_accel[i], samples.hover_mag[i], true};
+  const quadftc::StepResult<float> r = paper.step(imu, quadftc::Setpoint<float>{Quat<float>::Identity(), 0.0f}, 0.001f);
+  sink = static_cast<float>(quadftc::bits(r.status) + r.compare_ticks[0] + r.compare_ticks[1] + r.compare_ticks[2] +
+                            r.compare_ticks[3]);
+}
+
 StateSizes full_step_state_bytes() noexcept {
   return StateSizes{sizeof(FullStep), sizeof(full.filter()), sizeof(full.controller()), sizeof(full.allocator()),
                     sizeof(full.rotor_output())};
@@ -229,11 +246,23 @@ StateSizes full_step_state_bytes() noexcept {
 
 namespace {
 const Kernel kernel_table[] = {
-    QK_ENTRY(madgwick_imu),    QK_ENTRY(madgwick_marg),    QK_ENTRY(nominal_law),
-    QK_ENTRY(quat_multiply),   QK_ENTRY(quat_normalize),   QK_ENTRY(rotation_matrix),
-    QK_ENTRY(quaternion_rate), QK_ENTRY(error_quaternion), QK_ENTRY(integrate_body_rate),
-    QK_ENTRY(allocation),            QK_ENTRY(allocation_lu),        QK_ENTRY(allocation_generic), QK_ENTRY(allocation_saturating),
-    QK_ENTRY(adaptation),            QK_ENTRY(rotor_output),         QK_ENTRY(full_step),
+    QK_ENTRY_STATE(madgwick_imu, sizeof(filter_imu)),
+    QK_ENTRY_STATE(madgwick_marg, sizeof(filter_marg)),
+    QK_ENTRY_STATE(nominal_law, sizeof(nominal)),
+    QK_ENTRY(quat_multiply),
+    QK_ENTRY(quat_normalize),
+    QK_ENTRY(rotation_matrix),
+    QK_ENTRY(quaternion_rate),
+    QK_ENTRY(error_quaternion),
+    QK_ENTRY(integrate_body_rate),
+    QK_ENTRY_STATE(allocation, sizeof(mixer_inverse)),
+    QK_ENTRY(allocation_lu),
+    QK_ENTRY(allocation_generic),
+    QK_ENTRY_STATE(allocation_saturating, sizeof(allocator)),
+    QK_ENTRY_STATE(adaptation, sizeof(adaptive)),
+    QK_ENTRY_STATE(rotor_output, sizeof(rotor_output)),
+    QK_ENTRY_STATE(full_step_paper, sizeof(paper)),
+    QK_ENTRY_STATE(full_step, sizeof(full)),
 };
 }  // namespace
 
