@@ -88,7 +88,7 @@ TYPED_TEST(RankOneTest, AgreesWithLuAndGenericSolveOnRandomFaults) {
       if (frame == 2 && cond > 1e3) continue;  // rounding of any solve grows with it
       const Vec4<S> omega = this->uniform4(0.0, kHi);
       const Vec4<S> w = b * omega;
-      const auto r = quadftc::solve_rank_one(inv, alpha, beta, w);
+      const auto r = quadftc::solve_rank_one(b, inv, alpha, beta, w);
       const auto lu = quadftc::solve_structured(b, w);
       const auto g = quadftc::solve_generic(b, w);
       ASSERT_EQ(r.status, Status::ok) << "frame " << frame << " trial " << trial;
@@ -150,7 +150,7 @@ TYPED_TEST(RankOneTest, SmallDenominatorFallsBackToTheLuPath) {
     EXPECT_FALSE(pieces.regular) << "target " << target;
     const Mat4<S> b = quadftc::faulted_effectiveness<S, 4>(m, alpha, beta);
     const Vec4<S> w(S(3), S(0.01), S(-0.02), S(0.001));
-    const auto r = quadftc::solve_rank_one(inv, alpha, beta, w);
+    const auto r = quadftc::solve_rank_one(b, inv, alpha, beta, w);
     const auto lu = quadftc::solve_structured(b, w);
     EXPECT_EQ(r.status, lu.status);
     for (int i = 0; i < 4; ++i) EXPECT_EQ(r.omega_sq(i), lu.omega_sq(i));  // the LU path itself
@@ -177,19 +177,21 @@ TYPED_TEST(RankOneTest, LostRotorNonFiniteFactorsAndSingularMixerFallBack) {
     const Vec4<S>& beta = cases[k][1];
     EXPECT_FALSE(quadftc::detail::rank_one_pieces(inv, alpha, beta, quadftc::default_rank_one_threshold<S>()).regular)
         << "case " << k;
-    const auto r = quadftc::solve_rank_one(inv, alpha, beta, w);
-    const auto lu = quadftc::solve_structured(quadftc::faulted_effectiveness<S, 4>(m, alpha, beta), w);
+    const Mat4<S> b = quadftc::faulted_effectiveness<S, 4>(m, alpha, beta);
+    const auto r = quadftc::solve_rank_one(b, inv, alpha, beta, w);
+    const auto lu = quadftc::solve_structured(b, w);
     EXPECT_EQ(r.status, lu.status) << "case " << k;
     EXPECT_TRUE(quadftc::all_finite(r.omega_sq)) << "case " << k;
   }
   // Rotor 1 lost: the LU path flags it singular.
-  EXPECT_EQ(quadftc::solve_rank_one(inv, cases[0][0], cases[0][1], w).status, Status::allocation_singular);
+  const Mat4<S> lost = quadftc::faulted_effectiveness<S, 4>(m, cases[0][0], cases[0][1]);
+  EXPECT_EQ(quadftc::solve_rank_one(lost, inv, cases[0][0], cases[0][1], w).status, Status::allocation_singular);
   // A mixer with two equal columns has no inverse: every solve takes the LU path.
   Mat4<S> twin = m;
   twin.col(1) = twin.col(0);
   const MixerInverse<S> twin_inv(twin);
   EXPECT_FALSE(twin_inv.regular);
-  EXPECT_EQ(quadftc::solve_rank_one(twin_inv, Vec4<S>::Ones().eval(), Vec4<S>::Ones().eval(), w).status,
+  EXPECT_EQ(quadftc::solve_rank_one(twin, twin_inv, Vec4<S>::Ones().eval(), Vec4<S>::Ones().eval(), w).status,
             Status::allocation_singular);
 }
 
@@ -208,8 +210,9 @@ TYPED_TEST(RankOneTest, AllocatorWithFaultFactorsMatchesAllocatorWithMatrix) {
         const Vec4<S> beta = this->uniform4(0.1, 1.0);
         const Vec4<S> w(this->uniform(0.0, 6.0), this->uniform(-0.3, 0.3), this->uniform(-0.3, 0.3),
                         this->uniform(-0.05, 0.05));
-        const auto a = alloc.allocate(inv, alpha, beta, w);
-        const auto ref = alloc.allocate(quadftc::faulted_effectiveness<S, 4>(m, alpha, beta), w);
+        const Mat4<S> b = quadftc::faulted_effectiveness<S, 4>(m, alpha, beta);
+        const auto a = alloc.allocate(b, inv, alpha, beta, w);
+        const auto ref = alloc.allocate(b, w);
         for (int i = 0; i < 4; ++i) EXPECT_NEAR(a.omega_sq(i), ref.omega_sq(i), per_type<S>(1e-3, 1e-9) * hi);
         EXPECT_FALSE(has(a.status, Status::allocation_singular));
         same_status += a.status == ref.status ? 1 : 0;
@@ -230,10 +233,12 @@ TYPED_TEST(RankOneTest, NoHeap) {
   const Vec4<S> alpha(S(0.7), S(1), S(1), S(1));
   const Vec4<S> lost(S(0), S(1), S(1), S(1));
   const Vec4<S> w(S(3.5), S(0.3), S(-0.2), S(0.05));
+  const Mat4<S> b_faulted = quadftc::faulted_effectiveness<S, 4>(m, alpha, alpha);
+  const Mat4<S> b_lost = quadftc::faulted_effectiveness<S, 4>(m, lost, lost);
   quadftc::test::NoHeap guard;
-  const auto a = alloc.allocate(inv, alpha, alpha, w);
-  const auto b = alloc.allocate(inv, lost, lost, w);
-  const auto r = quadftc::solve_rank_one(inv, alpha, alpha, w);
+  const auto a = alloc.allocate(b_faulted, inv, alpha, alpha, w);
+  const auto b = alloc.allocate(b_lost, inv, lost, lost, w);
+  const auto r = quadftc::solve_rank_one(b_faulted, inv, alpha, alpha, w);
   EXPECT_EQ(guard.allocations(), 0u);
   EXPECT_TRUE(quadftc::all_finite(a.omega_sq) && quadftc::all_finite(b.omega_sq) && quadftc::all_finite(r.omega_sq));
 }

@@ -43,7 +43,8 @@ class YawTradeTest : public ::testing::Test {
   static std::array<quadftc::Allocation<Scalar>, 2> both(AxisPriority p, const Vec4<Scalar>& w) {
     const auto alloc = unit_allocator(p);
     const quadftc::MixerInverse<Scalar> inv(unit_mixer());
-    return {alloc.allocate(unit_faulted(), w), alloc.allocate(inv, rotor1(Scalar(0.5)), rotor1(Scalar(0.5)), w)};
+    return {alloc.allocate(unit_faulted(), w),
+            alloc.allocate(unit_faulted(), inv, rotor1(Scalar(0.5)), rotor1(Scalar(0.5)), w)};
   }
 };
 TYPED_TEST_SUITE(YawTradeTest, quadftc::test::Scalars, quadftc::test::ScalarNames);
@@ -120,7 +121,7 @@ TYPED_TEST(YawTradeTest, PaperTestbedHoversWithRotorOneAtSevenTenths) {
   const Vec4<S> hover(weight, S(0), S(0), S(0));
   const S force_tol = per_type<S>(1e-4, 1e-10) * weight;
   const quadftc::Allocator<S> keep(quadftc::allocator_params(v, AxisPriority::roll_pitch_thrust_yaw));
-  for (const auto& a : {keep.allocate(b, hover), keep.allocate(inv, k, k, hover)}) {
+  for (const auto& a : {keep.allocate(b, hover), keep.allocate(b, inv, k, k, hover)}) {
     const Vec4<S> achieved = b * a.omega_sq;
     EXPECT_NEAR(achieved(0), weight, force_tol);  // thrust kept
     EXPECT_NEAR(achieved(1), S(0), force_tol * v.arm_length_m);

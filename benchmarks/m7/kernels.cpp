@@ -188,7 +188,8 @@ QK_DEFINE(adaptation) {
 // The allocation solve B(alpha, beta) Omega_bar = w by the rank-one update of M^-1 (eq. 15) ...
 QK_DEFINE(allocation) {
   const quadftc::SolveResult<float> r =
-      quadftc::solve_rank_one<float>(mixer_inverse, samples.alpha[i], samples.beta[i], samples.wrench[i]);
+      quadftc::solve_rank_one<float>(samples.effectiveness[i], mixer_inverse, samples.alpha[i], samples.beta[i],
+                                     samples.wrench[i]);
   consume(r.omega_sq);
 }
 

@@ -22,7 +22,6 @@
 #include <Eigen/LU>
 
 #include "quadftc/detail/compiler.hpp"
-#include "quadftc/mixer.hpp"
 #include "quadftc/params.hpp"
 #include "quadftc/status.hpp"
 #include "quadftc/types.hpp"
@@ -205,13 +204,13 @@ template <typename Scalar>
 /// row M2 of M that the rank-one update of eq. (15) needs.
 template <typename Scalar>
 struct MixerInverse {
-  Mat4<Scalar> mixer;      ///< M (kept for the LU fallback and for B omega_sq)
-  Mat4<Scalar> inverse;    ///< M^-1 (zero when M is not invertible)
-  bool regular = false;    ///< |det(D M)| above default_determinant_threshold (D: 1 / row l1 norms)
+  Mat4<Scalar> inverse;   ///< M^-1 (zero when M is not invertible)
+  Vec4<Scalar> yaw_row;   ///< M2 = row 4 of M
+  bool regular = false;   ///< |det(D M)| above default_determinant_threshold (D: 1 / row l1 norms)
 
-  MixerInverse() noexcept : mixer(Mat4<Scalar>::Zero()), inverse(Mat4<Scalar>::Zero()) {}
+  MixerInverse() noexcept : inverse(Mat4<Scalar>::Zero()), yaw_row(Vec4<Scalar>::Zero()) {}
   /// Inverts D M (rows scaled by their l1 norms, as solve_generic does) and undoes D.
-  explicit MixerInverse(const Mat4<Scalar>& m) noexcept : mixer(m), inverse(Mat4<Scalar>::Zero()) {
+  explicit MixerInverse(const Mat4<Scalar>& m) noexcept : inverse(Mat4<Scalar>::Zero()), yaw_row(m.row(3).transpose()) {
     const Vec4<Scalar> l1 = m.cwiseAbs().rowwise().sum();
     bool usable = all_finite(m);
     for (int i = 0; i < 4; ++i) usable = usable && l1(i) > std::numeric_limits<Scalar>::min();
@@ -263,7 +262,7 @@ template <typename Scalar>
   QUADFTC_UNROLL4
   for (int s = 0; s < 4; ++s) {
     p.inv_alpha(s) = Scalar(1) / alpha(s);
-    p.q(s) = m.mixer(3, s) * (beta(s) - alpha(s)) * p.inv_alpha(s);
+    p.q(s) = m.yaw_row(s) * (beta(s) - alpha(s)) * p.inv_alpha(s);
   }
   const Scalar denom = Scalar(1) + p.q(0) * m.inverse(0, 3) + p.q(1) * m.inverse(1, 3) +
                        p.q(2) * m.inverse(2, 3) + p.q(3) * m.inverse(3, 3);
@@ -297,31 +296,31 @@ template <typename Scalar>
 
 }  // namespace detail
 
-/// The LU path of solve_rank_one, out of line: B(alpha, beta) formed and solved by
-/// solve_structured.
+/// The LU path of solve_rank_one, out of line.
 template <typename Scalar>
-QUADFTC_COLD SolveResult<Scalar> solve_rank_one_fallback(const MixerInverse<Scalar>& m, const Vec4<Scalar>& alpha,
-                                                         const Vec4<Scalar>& beta, const Vec4<Scalar>& w) noexcept {
-  return solve_structured<Scalar>(faulted_effectiveness<Scalar, 4>(m.mixer, alpha, beta), w);
+QUADFTC_COLD SolveResult<Scalar> solve_rank_one_fallback(const Mat4<Scalar>& b, const Vec4<Scalar>& w) noexcept {
+  return solve_structured<Scalar>(b, w);
 }
 
 /// Solve B(alpha, beta) Omega_bar = w with B = M diag(alpha) + e4 (M2 o (beta - alpha))^T
 /// (eq. 15) by the Sherman-Morrison formula on the precomputed M^-1: 5 divisions and about
-/// 50 multiply-adds, for any invertible M ("+", "X" or another frame). When an alpha_s or the
-/// denominator is at or below threshold (default_rank_one_threshold), M was not invertible,
-/// or the result is not finite, the answer is solve_structured's on B(alpha, beta) itself
-/// (LU, then its own fallback). The result is not limited to the rotor range.
+/// 50 multiply-adds, for any invertible M ("+", "X" or another frame). b must be
+/// B(alpha, beta) of the M that m inverts (faulted_effectiveness, or AdaptiveFtc's B_hat); it
+/// is used only on the LU path: when an alpha_s or the denominator is at or below threshold
+/// (default_rank_one_threshold), M was not invertible, or the result is not finite, the
+/// answer is solve_structured(b, w) (LU, then its own fallback). The result is not limited
+/// to the rotor range.
 /// @note Eqs. (15) and (28) of the paper; docs/allocation.md "Rank-one solve".
 template <typename Scalar>
 [[nodiscard]] inline SolveResult<Scalar> solve_rank_one(
-    const MixerInverse<Scalar>& m, const Vec4<Scalar>& alpha, const Vec4<Scalar>& beta, const Vec4<Scalar>& w,
-    Scalar threshold = default_rank_one_threshold<Scalar>()) noexcept {
+    const Mat4<Scalar>& b, const MixerInverse<Scalar>& m, const Vec4<Scalar>& alpha, const Vec4<Scalar>& beta,
+    const Vec4<Scalar>& w, Scalar threshold = default_rank_one_threshold<Scalar>()) noexcept {
   const detail::RankOnePieces<Scalar> p = detail::rank_one_pieces(m, alpha, beta, threshold);
   if (p.regular) {
     const Vec4<Scalar> x = detail::apply_rank_one(m, p, w);
     if (detail::finite4(x)) return {x, Status::ok};
   }
-  return solve_rank_one_fallback(m, alpha, beta, w);
+  return solve_rank_one_fallback(b, w);
 }
 
 /// Which demand gives way first when the rotor limits cannot meet all of w.
@@ -511,16 +510,17 @@ class Allocator {
     return allocate_with(solve, true, b, f.row_l1, demand, status);
   }
 
-  /// The same allocation for B(alpha, beta) of eq. (15) given by its fault factors, solved
-  /// by the rank-one update of the precomputed M^-1 (solve_rank_one); alpha_s or the
-  /// Sherman-Morrison denominator at or below default_rank_one_threshold gives the LU path
-  /// of allocate(B, w) on B(alpha, beta). Same output and status bits as allocate(B, w).
+  /// The same allocation for B(alpha, beta) of eq. (15) with its fault factors, solved by
+  /// the rank-one update of the precomputed M^-1 (solve_rank_one). b must be B(alpha, beta)
+  /// of the M that m inverts (it gives the row norms and unallocated, and the LU path);
+  /// alpha_s or the Sherman-Morrison denominator at or below default_rank_one_threshold
+  /// gives allocate(b, w). Same output and status bits as allocate(b, w).
   /// @note Eq. (15) of the paper; docs/allocation.md "Rank-one solve".
-  [[nodiscard]] Allocation<Scalar> allocate(const MixerInverse<Scalar>& m, const Vec4<Scalar>& alpha,
-                                            const Vec4<Scalar>& beta, const Vec4<Scalar>& w) const noexcept {
+  [[nodiscard]] Allocation<Scalar> allocate(const Mat4<Scalar>& b, const MixerInverse<Scalar>& m,
+                                            const Vec4<Scalar>& alpha, const Vec4<Scalar>& beta,
+                                            const Vec4<Scalar>& w) const noexcept {
     const detail::RankOnePieces<Scalar> p =
         detail::rank_one_pieces(m, alpha, beta, default_rank_one_threshold<Scalar>());
-    const Mat4<Scalar> b = faulted_effectiveness<Scalar, 4>(m.mixer, alpha, beta);
     if (!p.regular) return allocate_lu(b, w);
     Status status = params_ok_ ? Status::ok : Status::bad_params;
     const Vec4<Scalar> demand = finite_demand(w, status);
@@ -588,37 +588,42 @@ class Allocator {
   }
 
   /// The steps after the factorisation: limit the demand, take the exact solution when it
-  /// fits the range, else split it into per-axis directions and fit them by priority; then
-  /// clip and report. b_used is finite (B, or B sanitised when `regular` is false).
+  /// fits the range, else split it into per-axis directions (allocate_saturated fits them by
+  /// priority); then clip and report. b_used is finite (B, or B sanitised when `regular` is
+  /// false).
   template <class Solve>
   [[nodiscard]] Allocation<Scalar> allocate_with(const Solve& solve, bool regular, const Mat4<Scalar>& b_used,
                                                  const Vec4<Scalar>& l1, const Vec4<Scalar>& demand,
                                                  Status status) const noexcept {
     const Vec4<Scalar> limited = limit_demand(l1, demand, params_.omega_sq_max);
     // The common case: the exact solution, one solve, fits the range (up to rounding).
-    Vec4<Scalar> fitted = Vec4<Scalar>::Zero();
-    bool outside = true;
     if (regular) {
-      fitted = solve(limited);
-      outside = !in_range(fitted);
+      const Vec4<Scalar> exact = solve(limited);
+      if (in_range(exact)) return clip_and_report(b_used, l1, demand, exact, false, status);
     }
-    if (outside) {
-      // Per-axis directions from the same solver (the fallback when singular), then the
-      // exact solution again as their sum, or the priority sequence when it does not fit.
-      detail::AxisSplit<Scalar> split;
-      if (!(regular && split_axes(solve, limited, split))) {
-        status |= Status::allocation_singular;
-        fallback_split(b_used, limited, split);
-      }
-      split.yaw = split.yaw_dir * limited(3);
-      split.inv_thrust = detail::shift_reciprocals(split.thrust_dir);
-      split.inv_yaw = detail::shift_reciprocals(split.yaw_dir);
-      const Vec4<Scalar> thrust = split.thrust_dir * limited(0);
-      const Vec4<Scalar> exact = thrust + split.roll_pitch + split.yaw;
-      outside = !in_range(exact);
-      fitted = outside ? fit(thrust, split) : exact;
+    // Per-axis directions from the same solver (the fallback when singular).
+    detail::AxisSplit<Scalar> split;
+    const bool split_ok = regular && split_axes(solve, limited, split);
+    return allocate_saturated(split, split_ok, b_used, l1, demand, limited, status);
+  }
+
+  /// The exact solution again as the sum of the directions, or the priority sequence when it
+  /// does not fit. One out-of-line copy for every solver (code size, docs/benchmarks.md).
+  QUADFTC_NOINLINE Allocation<Scalar> allocate_saturated(detail::AxisSplit<Scalar>& split, bool split_ok,
+                                                         const Mat4<Scalar>& b_used, const Vec4<Scalar>& l1,
+                                                         const Vec4<Scalar>& demand, const Vec4<Scalar>& limited,
+                                                         Status status) const noexcept {
+    if (!split_ok) {
+      status |= Status::allocation_singular;
+      fallback_split(b_used, limited, split);
     }
-    return clip_and_report(b_used, l1, demand, fitted, outside, status);
+    split.yaw = split.yaw_dir * limited(3);
+    split.inv_thrust = detail::shift_reciprocals(split.thrust_dir);
+    split.inv_yaw = detail::shift_reciprocals(split.yaw_dir);
+    const Vec4<Scalar> thrust = split.thrust_dir * limited(0);
+    const Vec4<Scalar> exact = thrust + split.roll_pitch + split.yaw;
+    const bool outside = !in_range(exact);
+    return clip_and_report(b_used, l1, demand, outside ? fit(thrust, split) : exact, outside, status);
   }
 
   /// Clip to the range; unallocated demand; saturated rotors; which axes fell short.

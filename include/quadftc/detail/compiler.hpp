@@ -22,3 +22,12 @@
 #else
 #define QUADFTC_COLD
 #endif
+
+/// Keep a function out of line without marking it cold: a path that runs in some flights
+/// every step (the allocator's saturation fit) but would otherwise be copied into every
+/// caller (docs/benchmarks.md, code size).
+#if defined(__GNUC__) || defined(__clang__)
+#define QUADFTC_NOINLINE __attribute__((noinline))
+#else
+#define QUADFTC_NOINLINE
+#endif
