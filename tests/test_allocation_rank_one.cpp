@@ -225,6 +225,21 @@ TYPED_TEST(RankOneTest, AllocatorWithFaultFactorsMatchesAllocatorWithMatrix) {
   }
 }
 
+TYPED_TEST(RankOneTest, ValidateNamesEveryWrongAllocatorField) {
+  using S = TypeParam;
+  using F = quadftc::AllocatorParamsField;
+  const auto bit = [](F f) { return static_cast<std::uint8_t>(f); };
+  const S nan = std::numeric_limits<S>::quiet_NaN();
+  EXPECT_EQ(quadftc::validate(AllocatorParams<S>{S(0), S(10), AxisPriority::roll_pitch_thrust_yaw}), 0u);
+  EXPECT_EQ(quadftc::validate(AllocatorParams<S>{S(-1), S(10), AxisPriority::roll_pitch_thrust_yaw}), bit(F::omega_sq_min));
+  EXPECT_EQ(quadftc::validate(AllocatorParams<S>{nan, S(10), AxisPriority::roll_pitch_thrust_yaw}), bit(F::omega_sq_min));
+  EXPECT_EQ(quadftc::validate(AllocatorParams<S>{S(10), S(2), AxisPriority::roll_pitch_thrust_yaw}), bit(F::omega_sq_max));
+  EXPECT_EQ(quadftc::validate(AllocatorParams<S>{S(0), nan, AxisPriority::roll_pitch_thrust_yaw}), bit(F::omega_sq_max));
+  EXPECT_EQ(quadftc::validate(AllocatorParams<S>{S(0), S(10), static_cast<AxisPriority>(7)}), bit(F::priority));
+  EXPECT_EQ(quadftc::validate(AllocatorParams<S>{nan, S(-3), static_cast<AxisPriority>(7)}),
+            bit(F::omega_sq_min) | bit(F::omega_sq_max) | bit(F::priority));
+}
+
 TYPED_TEST(RankOneTest, NoHeap) {
   using S = TypeParam;
   const Mat4<S> m = this->mixer(1);

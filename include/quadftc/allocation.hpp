@@ -345,6 +345,29 @@ struct AllocatorParams {
   AxisPriority priority;  ///< what gives way first; default roll_pitch_thrust_yaw
 };
 
+/// Fields of AllocatorParams, as bits of what validate() returns.
+enum class AllocatorParamsField : std::uint8_t {
+  omega_sq_min = 1u << 0,  ///< non-finite or negative
+  omega_sq_max = 1u << 1,  ///< non-finite or not above omega_sq_min
+  priority = 1u << 2,      ///< not an AxisPriority value
+};
+
+/// The wrong fields of p as a bitmask of AllocatorParamsField (0: valid). An Allocator built
+/// from invalid parameters reports Status::bad_params on every allocate().
+template <typename Scalar>
+[[nodiscard]] inline std::uint8_t validate(const AllocatorParams<Scalar>& p) noexcept {
+  unsigned bad = 0u;
+  const bool lo_ok = std::isfinite(p.omega_sq_min) && p.omega_sq_min >= Scalar(0);
+  if (!lo_ok) bad |= static_cast<unsigned>(AllocatorParamsField::omega_sq_min);
+  if (!(std::isfinite(p.omega_sq_max) && p.omega_sq_max > (lo_ok ? p.omega_sq_min : Scalar(0)))) {
+    bad |= static_cast<unsigned>(AllocatorParamsField::omega_sq_max);
+  }
+  if (static_cast<std::uint8_t>(p.priority) > static_cast<std::uint8_t>(AxisPriority::thrust_roll_pitch_yaw)) {
+    bad |= static_cast<unsigned>(AllocatorParamsField::priority);
+  }
+  return static_cast<std::uint8_t>(bad);
+}
+
 /// The rotor speed range of a vehicle as squared-speed limits.
 template <typename Scalar>
 [[nodiscard]] constexpr AllocatorParams<Scalar> allocator_params(
