@@ -70,6 +70,11 @@ endif()
 if(QUADFTC_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
+# The STM32F722 firmware example: only with the Cortex-M7 toolchain (cmake --preset m7);
+# before benchmarks/, whose M7 checks (tests/m7) prove its images.
+if(QUADFTC_CORTEX_M7)
+  add_subdirectory(firmware/stm32f722)
+endif()
 if(QUADFTC_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
 endif()
@@ -79,10 +84,7 @@ endif()
 if(QUADFTC_BUILD_TOOLS AND NOT QUADFTC_CORTEX_M7)
   add_subdirectory(tools)
 endif()
-# The STM32F722 firmware example: only with the Cortex-M7 toolchain (cmake --preset m7).
-if(QUADFTC_CORTEX_M7)
-  add_subdirectory(firmware/stm32f722)
-elseif(QUADFTC_TOP_LEVEL)
+if(NOT QUADFTC_CORTEX_M7 AND QUADFTC_TOP_LEVEL)
   # Its hardware-independent sources (no register access) with host flags, never built
   # (EXCLUDE_FROM_ALL): they appear in compile_commands.json, so scripts/lint.sh analyses
   # them like the rest of the host code.

@@ -50,10 +50,13 @@ struct Samples {
   Vec3<float> accel[sample_count];  // specific force at attitude q plus noise [m/s^2], FRD
   Vec3<float> mag[sample_count];    // Earth field at attitude q, arbitrary unit
   Mat4<float> effectiveness[sample_count];  // B(alpha, beta), one rotor faulted per sample
+  Vec4<float> alpha[sample_count];          // its fault factors
+  Vec4<float> beta[sample_count];
   Vec4<float> wrench[sample_count];         // (U [N], tau [N m]) around hover
   Vec4<float> omega_sq[sample_count];       // squared speeds [rpm^2], some out of range
   Vec3<float> hover_gyro[sample_count];   // near hover: |omega| <= 0.5 rad/s ...
   Vec3<float> hover_accel[sample_count];  // ... and attitudes within 0.1 rad of level
+  Vec3<float> hover_mag[sample_count];    // Earth field at those attitudes
   quadftc::LawOutput<float> law[sample_count];           // adaptive law output for q, omega
   quadftc::Allocation<float> allocation[sample_count];   // its allocation with B_hat
 };
@@ -65,14 +68,36 @@ quadftc::NominalBackstepping<float> nominal(vehicle, quadftc::presets::tuned_gai
 quadftc::AdaptiveFtc<float> adaptive(vehicle, quadftc::presets::tuned_gains<float>(),
                                      quadftc::presets::tuned_adaptation<float>(), mixer);
 const quadftc::Allocator<float> allocator(quadftc::allocator_params<float>(vehicle));
+const quadftc::MixerInverse<float> mixer_inverse(mixer);
 
-// What one 1 kHz step runs, and all the state it keeps between steps.
+// What one 1 kHz step of the default loop runs (composite adaptation with the fault
+// estimator), and all the state it keeps between steps.
+quadftc::AdaptiveOptions<float> composite_options() noexcept {
+  quadftc::AdaptiveOptions<float> o{};
+  o.method = quadftc::AdaptationMethod::composite;
+  return o;
+}
+quadftc::AdaptiveOptions<float> paper_options() noexcept {
+  quadftc::AdaptiveOptions<float> o{};
+  o.method = quadftc::AdaptationMethod::gradient;
+  o.run_estimator = false;
+  return o;
+}
 using FullStep = quadftc::AttitudeLoop<float, quadftc::AdaptiveFtc<float>>;
 FullStep full(quadftc::AdaptiveFtc<float>(vehicle, quadftc::presets::tuned_gains<float>(),
-                                          quadftc::presets::tuned_adaptation<float>(), mixer),
+                                          quadftc::presets::tuned_adaptation<float>(), mixer, {},
+                                          composite_options()),
               quadftc::allocator_params<float>(vehicle),
               quadftc::RotorOutput<float>(quadftc::presets::paper_pwm<float>(), vehicle), {},
               2000.0f * quadftc::Constants<float>::deg_to_rad());  // MPU-9250 FS_SEL = 3
+
+// The paper's pipeline (Sec. 4-5): 9-axis Madgwick, adaptive backstepping with the
+// gradient law of eqs. (29)-(30), allocation, eq. (35) output; no gyro range (the paper has
+// no clip handling) and no fault estimator.
+FullStep paper(quadftc::AdaptiveFtc<float>(vehicle, quadftc::presets::tuned_gains<float>(),
+                                           quadftc::presets::tuned_adaptation<float>(), mixer, {}, paper_options()),
+               quadftc::allocator_params<float>(vehicle),
+               quadftc::RotorOutput<float>(quadftc::presets::paper_pwm<float>(), vehicle));
 
 const quadftc::RotorOutput<float> rotor_output(quadftc::presets::paper_pwm<float>(), vehicle);
 
@@ -101,6 +126,8 @@ void prepare_samples() noexcept {
     alpha(i % 4u) = uniform(0.1f, 1.0f);
     beta(i % 4u) = uniform(0.1f, 1.0f);
     samples.effectiveness[i] = quadftc::faulted_effectiveness<float, 4>(mixer, alpha, beta);
+    samples.alpha[i] = alpha;
+    samples.beta[i] = beta;
     const float hover_thrust = vehicle.mass_kg * vehicle.gravity_mps2;
     samples.wrench[i] = Vec4<float>(uniform(0.5f, 1.5f) * hover_thrust, uniform(-0.1f, 0.1f),
                                     uniform(-0.1f, 0.1f), uniform(-0.01f, 0.01f));
@@ -108,9 +135,9 @@ void prepare_samples() noexcept {
     for (int s = 0; s < 4; ++s) samples.omega_sq[i](s) = uniform(-0.05f, 1.1f) * max_sq;
 
     samples.hover_gyro[i] = uniform_vec3(-0.5f, 0.5f);
-    samples.hover_accel[i] = quadftc::rotation_matrix<float>(random_attitude(0.1f)).transpose() *
-                                 Vec3<float>(0.0f, 0.0f, -vehicle.gravity_mps2) +
-                             uniform_vec3(-0.3f, 0.3f);
+    const quadftc::Mat3<float> hover_to_body = quadftc::rotation_matrix<float>(random_attitude(0.1f)).transpose();
+    samples.hover_accel[i] = hover_to_body * Vec3<float>(0.0f, 0.0f, -vehicle.gravity_mps2) + uniform_vec3(-0.3f, 0.3f);
+    samples.hover_mag[i] = hover_to_body * Vec3<float>(0.2f, 0.0f, 0.4f);
 
     // Small attitude errors and rates, as in flight, for the adaptation kernel.
     const quadftc::VehicleState<float> state{random_attitude(0.05f), uniform_vec3(-0.5f, 0.5f), 0.0f, 0.0f};
@@ -172,8 +199,16 @@ QK_DEFINE(adaptation) {
   consume(adaptive.theta_rho_hat());
 }
 
-// The allocation solve B Omega_bar = w: fixed-order structured elimination ...
+// The allocation solve B(alpha, beta) Omega_bar = w by the rank-one update of M^-1 (eq. 15) ...
 QK_DEFINE(allocation) {
+  const quadftc::SolveResult<float> r =
+      quadftc::solve_rank_one<float>(samples.effectiveness[i], mixer_inverse, samples.alpha[i], samples.beta[i],
+                                     samples.wrench[i]);
+  consume(r.omega_sq);
+}
+
+// ... by fixed-order structured elimination of B (the LU path) ...
+QK_DEFINE(allocation_lu) {
   const quadftc::SolveResult<float> r = quadftc::solve_structured<float>(samples.effectiveness[i], samples.wrench[i]);
   consume(r.omega_sq);
 }
@@ -211,6 +246,14 @@ QK_DEFINE(full_step) {
                             r.compare_ticks[3]);
 }
 
+// The paper's pipeline, AttitudeLoop::step with a 9-axis sample, level setpoint.
+QK_DEFINE(full_step_paper) {
+  const quadftc::ImuSample<float> imu{samples.hover_gyro[i], samples.hover_accel[i], samples.hover_mag[i], true};
+  const quadftc::StepResult<float> r = paper.step(imu, quadftc::Setpoint<float>{Quat<float>::Identity(), 0.0f}, 0.001f);
+  sink = static_cast<float>(quadftc::bits(r.status) + r.compare_ticks[0] + r.compare_ticks[1] + r.compare_ticks[2] +
+                            r.compare_ticks[3]);
+}
+
 // INDI (indi.hpp): compute (backstepping thrust / error quaternion, both filter steps,
 // outer PD, increment) + adapt (rotor model) with the tuned preset, attitude mode ...
 quadftc::IndiAttitude<float> indi(vehicle, quadftc::presets::tuned_indi<float>(), mixer);
@@ -237,12 +280,25 @@ StateSizes full_step_state_bytes() noexcept {
 
 namespace {
 const Kernel kernel_table[] = {
-    QK_ENTRY(madgwick_imu),    QK_ENTRY(madgwick_marg),    QK_ENTRY(nominal_law),
-    QK_ENTRY(quat_multiply),   QK_ENTRY(quat_normalize),   QK_ENTRY(rotation_matrix),
-    QK_ENTRY(quaternion_rate), QK_ENTRY(error_quaternion), QK_ENTRY(integrate_body_rate),
-    QK_ENTRY(allocation),            QK_ENTRY(allocation_generic), QK_ENTRY(allocation_saturating),
-    QK_ENTRY(adaptation),            QK_ENTRY(rotor_output),         QK_ENTRY(full_step),
-    QK_ENTRY(indi_step),             QK_ENTRY(indi_filters),
+    QK_ENTRY_STATE(madgwick_imu, sizeof(filter_imu)),
+    QK_ENTRY_STATE(madgwick_marg, sizeof(filter_marg)),
+    QK_ENTRY_STATE(nominal_law, sizeof(nominal)),
+    QK_ENTRY(quat_multiply),
+    QK_ENTRY(quat_normalize),
+    QK_ENTRY(rotation_matrix),
+    QK_ENTRY(quaternion_rate),
+    QK_ENTRY(error_quaternion),
+    QK_ENTRY(integrate_body_rate),
+    QK_ENTRY_STATE(allocation, sizeof(mixer_inverse)),
+    QK_ENTRY(allocation_lu),
+    QK_ENTRY(allocation_generic),
+    QK_ENTRY_STATE(allocation_saturating, sizeof(allocator)),
+    QK_ENTRY_STATE(adaptation, sizeof(adaptive)),
+    QK_ENTRY_STATE(rotor_output, sizeof(rotor_output)),
+    QK_ENTRY_STATE(full_step_paper, sizeof(paper)),
+    QK_ENTRY_STATE(full_step, sizeof(full)),
+    QK_ENTRY_STATE(indi_step, sizeof(indi)),
+    QK_ENTRY(indi_filters),
 };
 }  // namespace
 

@@ -82,6 +82,9 @@ struct AdaptiveOptions {
   Scalar prediction_rate_per_s = Scalar(20);
   /// The estimator fed by observe() (FaultReport; composite: the prediction error).
   FaultEstimatorParams<Scalar> estimator{};
+  /// false: observe() does nothing and the FaultReport stays healthy, so the paper's
+  /// gradient pipeline pays no estimator cost (the composite method needs it: refused then).
+  bool run_estimator = true;
   /// Longest accepted adaptation step [s]; a longer, non-positive or non-finite step: no
   /// update, bad_dt.
   Scalar max_dt_s = Scalar(0.1);
@@ -99,6 +102,7 @@ struct AdaptiveOptions {
                              AdaptiveOptionsField::method);
     e |= detail::flag_unless(detail::is_positive(max_dt_s), AdaptiveOptionsField::max_dt_s);
     e |= detail::flag_unless(detail::is_non_negative(prediction_rate_per_s), AdaptiveOptionsField::prediction_rate_per_s);
+    e |= detail::flag_unless(run_estimator || method == AdaptationMethod::gradient, AdaptiveOptionsField::method);
     return e;
   }
 };
@@ -166,6 +170,7 @@ class AdaptiveFtc {
   /// step, dt, the allocation's status. Call before adapt() in the same step (AttitudeLoop does).
   Status observe(const Vec3<Scalar>& gyro_rad_s, const Vec3<Scalar>& specific_force_mps2, const Vec& applied_omega_sq,
                  Scalar dt_s, Status allocation_status = Status::ok) noexcept {
+    if (!options_.run_estimator) return Status::ok;
     return estimator_.update(gyro_rad_s, specific_force_mps2, applied_omega_sq, dt_s, allocation_status);
   }
   /// A gap in the estimator's data (AttitudeLoop: gyro clipped): filters restart at the next sample.
