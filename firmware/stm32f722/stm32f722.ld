@@ -6,7 +6,8 @@
  * - The 1 kHz control path runs from ITCM RAM: zero wait states and no dependence on the
  *   I-cache, so its cycle count does not change with what else ran before it. That is the
  *   timer ISR, the control step, the SPI read and PWM write (.itcm_text), every quadftc
- *   and Eigen function the compiler kept out of line, and libm's sqrtf (its errno path).
+ *   and Eigen function the compiler kept out of line except the fault estimator's (below),
+ *   and libm's sqrtf (its errno path).
  *   quadftc's constructors, the singular-allocation fallback and the log's trigonometry
  *   stay in flash (.text_cold, .text).
  * - The stack, .data and .bss live in DTCM: the controller and filter state are accessed
@@ -45,6 +46,18 @@ SECTIONS
     *(.text._ZN7quadftc*C[12]E* .text._ZNK7quadftc*C[12]E*)
     *(.text.*fallback_directions*)
     *(.text.unlikely .text.unlikely.*)
+  } > FLASH
+
+  /* On the control path but too large for ITCM next to the rest, so run from flash through
+   * the ART accelerator and the I-cache: the fault estimator (fault_estimator.hpp) with the
+   * Eigen matrix-vector kernel of its covariance update, and the allocator's saturation fit
+   * path (taken only when a rotor saturates). */
+  .text_flash_path :
+  {
+    *(.text._ZN7quadftc14FaultEstimator* .text._ZNK7quadftc14FaultEstimator*)
+    *(.text._ZN5Eigen8internal29general_matrix_vector_product*)
+    *(.text._ZNK7quadftc9AllocatorIfE3fit* .text._ZNK7quadftc9AllocatorIfE18allocate_saturated*)
+    *(.text._ZNK7quadftc9AllocatorIfE11closest_yaw*)
   } > FLASH
 
   /* The control path; listed before .text so these sections are taken here first. */

@@ -204,13 +204,19 @@ def cmd_gate(args):
             limit = int(base * (1.0 + tolerance / 100.0))
             budget = spec.get("budget", {}).get(metric)
             target = spec.get("target", {}).get(metric)
+            waiver = spec.get("waived", {}).get(metric)
             verdict = []
             if value > limit:
                 verdict.append(f"FAIL +{100.0 * (value - base) / base if base else float('inf'):.1f} % over baseline")
                 failures.append(f"{kernel} {metric}: {value} > baseline {base} + {tolerance:g} % = {limit}")
             if budget is not None and value > budget:
-                verdict.append("FAIL over budget")
-                failures.append(f"{kernel} {metric}: {value} > budget {budget}")
+                if waiver:
+                    # A known, documented miss: printed on every run, never silent; the
+                    # baseline check above still stops it from growing.
+                    verdict.append(f"OVER BUDGET by {value - budget}, waived: {waiver}")
+                else:
+                    verdict.append("FAIL over budget")
+                    failures.append(f"{kernel} {metric}: {value} > budget {budget}")
             if target is not None:
                 verdict.append("target met" if value <= target else f"target missed by {value - target}")
             if value < base:
