@@ -457,17 +457,37 @@ TYPED_TEST(AllocationTest, HugeFiniteDemandGivesSameCommandAsModeratelyInfeasibl
   }
 }
 
-TYPED_TEST(AllocationTest, InvalidParamsAreFlaggedAndStillInRange) {
+// Invalid limits or priority are refused, never replaced: each field alone is named by
+// validate(), status() reports bad_params and allocate() commands no thrust at all with the
+// whole (finite) demand unallocated.
+TYPED_TEST(AllocationTest, InvalidParamsAreRefused) {
   using S = TypeParam;
+  using quadftc::AllocatorParamsField;
   const Mat4<S> b = this->unit_plus();
-  const quadftc::Allocator<S> swapped(AllocatorParams<S>{S(10), S(2), AxisPriority::roll_pitch_thrust_yaw});
-  const auto a = swapped.allocate(b, Vec4<S>(S(20), S(1), S(0), S(0)));
-  EXPECT_TRUE(has(a.status, Status::bad_params));
-  expect_vec_near<S>(a.omega_sq, Vec4<S>::Constant(S(10)), S(0));  // max falls back to min
-  const quadftc::Allocator<S> nan_lo(
-      AllocatorParams<S>{std::numeric_limits<S>::quiet_NaN(), S(10), AxisPriority::roll_pitch_thrust_yaw});
-  EXPECT_EQ(nan_lo.params().omega_sq_min, S(0));
-  EXPECT_TRUE(has(nan_lo.allocate(b, Vec4<S>(S(20), S(0), S(0), S(0))).status, Status::bad_params));
+  const S nan = std::numeric_limits<S>::quiet_NaN();
+  struct Case {
+    AllocatorParams<S> p;
+    AllocatorParamsField field;
+  };
+  const Case cases[] = {
+      {AllocatorParams<S>{nan, S(10), AxisPriority::roll_pitch_thrust_yaw}, AllocatorParamsField::omega_sq_min},
+      {AllocatorParams<S>{S(-1), S(10), AxisPriority::roll_pitch_thrust_yaw}, AllocatorParamsField::omega_sq_min},
+      {AllocatorParams<S>{S(10), S(2), AxisPriority::roll_pitch_thrust_yaw}, AllocatorParamsField::omega_sq_max},
+      {AllocatorParams<S>{S(0), S(10), static_cast<AxisPriority>(200)}, AllocatorParamsField::priority},
+  };
+  for (const Case& c : cases) {
+    EXPECT_EQ(quadftc::validate(c.p), static_cast<std::uint8_t>(c.field));
+    const quadftc::Allocator<S> alloc(c.p);
+    EXPECT_EQ(alloc.status(), Status::bad_params);
+    const Vec4<S> w(S(20), S(1), nan, S(0));
+    const auto a = alloc.allocate(b, w);
+    EXPECT_EQ(a.status, Status::bad_params);
+    EXPECT_EQ(a.omega_sq, Vec4<S>::Zero());
+    EXPECT_EQ(a.unallocated, Vec4<S>(S(20), S(1), S(0), S(0)));
+  }
+  EXPECT_EQ(quadftc::validate(AllocatorParams<S>{S(0), S(10), AxisPriority::roll_pitch_thrust_yaw}), 0u);
+  EXPECT_EQ(quadftc::Allocator<S>(AllocatorParams<S>{S(0), S(10), AxisPriority::roll_pitch_thrust_yaw}).status(),
+            Status::ok);
   // The vehicle helper squares the rotor speed range.
   const auto params = quadftc::allocator_params(quadftc::presets::paper_testbed<S>());
   EXPECT_EQ(params.omega_sq_min, S(0));

@@ -501,18 +501,15 @@ template <typename Scalar>
 template <typename Scalar>
 class Allocator {
  public:
-  /// Invalid limits (non-finite, min < 0, max < min) are replaced by a usable range
-  /// (min -> 0, max -> min) and every allocate() then reports Status::bad_params.
-  explicit Allocator(const AllocatorParams<Scalar>& params) noexcept : params_(params) {
-    const bool lo_ok = std::isfinite(params.omega_sq_min) && params.omega_sq_min >= Scalar(0);
-    params_.omega_sq_min = lo_ok ? params.omega_sq_min : Scalar(0);
-    const bool hi_ok = std::isfinite(params.omega_sq_max) && params.omega_sq_max > params_.omega_sq_min;
-    params_.omega_sq_max = hi_ok ? params.omega_sq_max : params_.omega_sq_min;
-    const bool prio_ok = static_cast<std::uint8_t>(params.priority) <=
-                         static_cast<std::uint8_t>(AxisPriority::thrust_roll_pitch_yaw);
-    params_.priority = prio_ok ? params.priority : AxisPriority::roll_pitch_thrust_yaw;
-    params_ok_ = lo_ok && hi_ok && prio_ok;
-  }
+  /// Invalid parameters (AllocatorParams::validate(): non-finite, min < 0, max <= min,
+  /// unknown priority) are refused, never replaced: status() reports bad_params and every
+  /// allocate() returns zero squared speeds (no thrust), the whole demand unallocated and
+  /// bad_params (docs/design.md §10). AttitudeLoop built with it commands the rotor minimum.
+  explicit Allocator(const AllocatorParams<Scalar>& params) noexcept
+      : params_(params), params_ok_(validate(params) == 0u) {}
+
+  /// bad_params when the parameters were refused.
+  [[nodiscard]] Status status() const noexcept { return params_ok_ ? Status::ok : Status::bad_params; }
 
   /// The limits and priority in use (after the constructor's checks).
   [[nodiscard]] const AllocatorParams<Scalar>& params() const noexcept { return params_; }
@@ -523,7 +520,8 @@ class Allocator {
   /// thrust_reduced / roll_pitch_reduced / yaw_reduced (that part of w is in unallocated
   /// beyond rounding), bad_params (see the constructor).
   [[nodiscard]] Allocation<Scalar> allocate(const Mat4<Scalar>& b, const Vec4<Scalar>& w) const noexcept {
-    Status status = params_ok_ ? Status::ok : Status::bad_params;
+    if (!params_ok_) return refused(w);
+    Status status = Status::ok;
     const Vec4<Scalar> demand = finite_demand(w, status);
     const detail::StructuredLu<Scalar> f = detail::factor_structured(b, default_pivot_threshold<Scalar>());
     if (!f.regular) return allocate_singular(b, demand, status);
@@ -544,8 +542,9 @@ class Allocator {
                                             const Vec4<Scalar>& w) const noexcept {
     const detail::RankOnePieces<Scalar> p =
         detail::rank_one_pieces(m, alpha, beta, default_rank_one_threshold<Scalar>());
+    if (!params_ok_) return refused(w);
     if (!p.regular) return allocate_lu(b, w);
-    Status status = params_ok_ ? Status::ok : Status::bad_params;
+    Status status = Status::ok;
     const Vec4<Scalar> demand = finite_demand(w, status);
     const auto solve = [&m, &p](const Vec4<Scalar>& rhs) { return detail::apply_rank_one(m, p, rhs); };
     return allocate_with(solve, true, b, detail::row_l1(b), demand, status);
@@ -763,6 +762,15 @@ class Allocator {
 
   AllocatorParams<Scalar> params_;
   bool params_ok_ = true;
+
+  // Refused configuration: no thrust, the demand (finite part) reported unallocated.
+  QUADFTC_COLD static Allocation<Scalar> refused(const Vec4<Scalar>& w) noexcept {
+    Allocation<Scalar> a;
+    a.omega_sq.setZero();
+    for (int i = 0; i < 4; ++i) a.unallocated(i) = std::isfinite(w(i)) ? w(i) : Scalar(0);
+    a.status = Status::bad_params;
+    return a;
+  }
 };
 
 using Allocatorf = Allocator<float>;

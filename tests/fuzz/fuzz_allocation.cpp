@@ -43,9 +43,11 @@ void run(quadftc::fuzz::Input& in) {
   }
   p.priority = static_cast<AxisPriority>(in.byte() % 4U);  // 3 is out of range on purpose
   const quadftc::Allocator<Scalar> alloc(p);
-  const Scalar lo = alloc.params().omega_sq_min;
-  const Scalar hi = alloc.params().omega_sq_max;
-  QUADFTC_FUZZ_CHECK(std::isfinite(lo) && std::isfinite(hi) && lo >= Scalar(0) && lo <= hi);
+  const bool refused = quadftc::validate(p) != 0U;
+  QUADFTC_FUZZ_CHECK(refused == quadftc::has(alloc.status(), quadftc::Status::bad_params));
+  // Refused parameters: no thrust at all (zero squared speeds) on every allocation.
+  const Scalar lo = refused ? Scalar(0) : p.omega_sq_min;
+  const Scalar hi = refused ? Scalar(0) : p.omega_sq_max;
 
   for (int step = 0; step < 16 && !in.empty(); ++step) {
     const quadftc::Mat4<Scalar> b = effectiveness(in, v);
@@ -66,7 +68,7 @@ void run(quadftc::fuzz::Input& in) {
                              Scalar(64) * quadftc::Constants<Scalar>::epsilon() * scale + Scalar(1e-30));
         }
       }
-    } else {
+    } else if (!refused) {
       QUADFTC_FUZZ_CHECK(quadftc::has(a.status, quadftc::Status::bad_demand | quadftc::Status::allocation_singular));
     }
 
