@@ -2,7 +2,9 @@
 // derivative of a filtered sinusoid, the filtered regressor against a numerically integrated
 // rigid body (sim::RigidBody) with known faults, recovery of the faults and nuisances from an
 // open-loop excitation, detection timing and hysteresis, the independent model's confidence,
-// complete loss from telemetry, no heap use, and bad input.
+// complete loss from telemetry, no heap use, bad input, and bad configuration: every field of
+// FaultEstimatorParams made invalid alone is named by validate() and refused by the estimator
+// and by an AdaptiveFtc carrying it (docs/design.md §10).
 
 #include "quadftc/fault_estimator.hpp"
 
@@ -10,7 +12,12 @@
 #include <complex>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
+#include <string>
+
+#include "quadftc/adaptive_ftc.hpp"
+#include "quadftc/allocation.hpp"
 
 #include "quadftc/mixer.hpp"
 #include "quadftc/presets.hpp"
@@ -20,6 +27,7 @@
 namespace {
 
 using quadftc::FaultEstimator;
+using quadftc::FaultEstimatorField;
 using quadftc::FaultEstimatorParams;
 using quadftc::FaultModel;
 using quadftc::Mat4;
@@ -287,13 +295,237 @@ TYPED_TEST(FaultEstimatorTest, BadInputHoldsState) {
   EXPECT_TRUE(quadftc::all_finite(est.parameters()));
   EXPECT_GE(est.report().theta.minCoeff(), S(0));
   EXPECT_LE(est.report().theta.maxCoeff(), est.params().theta_max);
-  // Bad settings are replaced and reported.
+  // Bad settings are refused, not replaced (docs/design.md §10): the estimator keeps them
+  // as given for logs, and reports the refusal.
   FaultEstimatorParams<S> bad;
   bad.filter_natural_hz = nan;
   bad.theta_max = S(1);
+  EXPECT_EQ(bad.validate(), FaultEstimatorField::filter_natural_hz | FaultEstimatorField::theta_max);
   FaultEstimator<S> rejected(this->vehicle, this->M, bad);
   EXPECT_EQ(rejected.status(), Status::bad_params);
-  EXPECT_EQ(rejected.params().theta_max, FaultEstimatorParams<S>{}.theta_max);
+  EXPECT_EQ(rejected.params().theta_max, S(1));
+}
+
+// The refused report: the default FaultReport, written out field by field.
+template <typename S>
+void expect_refused_report(const quadftc::FaultReport<S>& r, const std::string& what) {
+  EXPECT_EQ(r.theta, Vec4<S>::Zero()) << what;
+  EXPECT_EQ(r.theta_drag, Vec4<S>::Zero()) << what;
+  EXPECT_EQ(r.confidence, Vec4<S>::Zero()) << what;
+  EXPECT_EQ(r.confidence_drag, Vec4<S>::Zero()) << what;
+  EXPECT_EQ(r.detect_time_s, Vec4<S>::Constant(S(-1))) << what;
+  EXPECT_EQ(r.thrust_scale, S(1)) << what;
+  EXPECT_EQ(r.torque_bias_nm, Vec3<S>::Zero()) << what;
+  EXPECT_EQ(r.time_s, S(0)) << what;
+  EXPECT_EQ(r.detected, 0u) << what;
+  EXPECT_EQ(r.complete_loss, 0u) << what;
+  EXPECT_EQ(r.low_confidence, 0u) << what;
+  EXPECT_FALSE(r.authority_exceeded) << what;
+  EXPECT_FALSE(r.yaw_limited) << what;
+}
+
+static_assert(quadftc::is_valid(FaultEstimatorParams<float>{}.validate()), "defaults must validate");
+static_assert(quadftc::is_valid(FaultEstimatorParams<double>{}.validate()), "defaults must validate");
+constexpr FaultEstimatorField spoiled_model_validation() {
+  FaultEstimatorParams<float> p{};
+  p.model = static_cast<FaultModel>(7);
+  return p.validate();
+}
+static_assert(spoiled_model_validation() == FaultEstimatorField::model, "validate() is constexpr");
+
+// Every field made invalid alone: validate() names exactly that field (or group), field_name()
+// names it, the estimator refuses (bad_params, no update runs, the report stays the refused
+// default while valid data arrive, with a fault, telemetry and a saturated allocation that a
+// working estimator would all report), and an AdaptiveFtc carrying those settings refuses too:
+// bad_params, the zero wrench, nothing adapts.
+TYPED_TEST(FaultEstimatorTest, EveryInvalidFieldIsNamedAndRefused) {
+  using S = TypeParam;
+  using F = FaultEstimatorField;
+  using P = FaultEstimatorParams<S>;
+  struct Case {
+    F field;
+    const char* name;
+    void (*spoil)(P&);
+  };
+  const Case cases[] = {
+      {F::model, "model", [](P& p) { p.model = static_cast<FaultModel>(7); }},
+      {F::filter_natural_hz, "filter_natural_hz", [](P& p) { p.filter_natural_hz = S(0); }},
+      {F::filter_natural_hz, "filter_natural_hz", [](P& p) { p.filter_natural_hz = std::numeric_limits<S>::quiet_NaN(); }},
+      {F::filter_damping, "filter_damping", [](P& p) { p.filter_damping = S(-0.7); }},
+      {F::motor_time_constants, "motor_time_constants", [](P& p) { p.motor_time_constant_up_s = S(-0.01); }},
+      {F::motor_time_constants, "motor_time_constants", [](P& p) { p.motor_time_constant_down_s = std::numeric_limits<S>::infinity(); }},
+      {F::thrust_noise_std, "thrust_noise_std", [](P& p) { p.thrust_noise_std = S(0); }},
+      {F::torque_noise_std, "torque_noise_std", [](P& p) { p.torque_noise_std = std::numeric_limits<S>::quiet_NaN(); }},
+      {F::fault_prior_std, "fault_prior_std", [](P& p) { p.fault_prior_std = S(-0.1); }},
+      {F::fault_prior_std, "fault_prior_std", [](P& p) { p.fault_prior_std = std::numeric_limits<S>::infinity(); }},
+      {F::fault_initial_std, "fault_initial_std", [](P& p) { p.fault_initial_std = S(0.2); }},  // > prior 0.1
+      {F::fault_initial_std, "fault_initial_std", [](P& p) { p.fault_initial_std = S(-0.01); }},
+      {F::fault_walk_std, "fault_walk_std", [](P& p) { p.fault_walk_std = S(-1); }},
+      {F::fault_jump_std, "fault_jump_std", [](P& p) { p.fault_jump_std = std::numeric_limits<S>::quiet_NaN(); }},
+      {F::jump_threshold, "jump_threshold", [](P& p) { p.jump_threshold = S(0); }},
+      {F::startup_s, "startup_s", [](P& p) { p.startup_s = S(-1); }},
+      {F::scale_prior_std, "scale_prior_std", [](P& p) { p.scale_prior_std = std::numeric_limits<S>::infinity(); }},
+      {F::scale_walk_std, "scale_walk_std", [](P& p) { p.scale_walk_std = S(-1e-3); }},
+      {F::bias_prior_std, "bias_prior_std", [](P& p) { p.bias_prior_std = std::numeric_limits<S>::quiet_NaN(); }},
+      {F::bias_walk_std, "bias_walk_std", [](P& p) { p.bias_walk_std = S(-1e-3); }},
+      {F::coupling_std, "coupling_std", [](P& p) { p.coupling_std = S(0); }},
+      {F::theta_max, "theta_max", [](P& p) { p.theta_max = S(1); }},
+      {F::theta_max, "theta_max", [](P& p) { p.theta_max = S(0); }},
+      {F::scale_min, "scale_min", [](P& p) { p.scale_min = S(0); }},
+      {F::scale_min, "scale_min", [](P& p) { p.scale_min = S(1.2); }},
+      {F::scale_max, "scale_max", [](P& p) { p.scale_max = S(0.9); }},
+      {F::scale_max, "scale_max", [](P& p) { p.scale_max = std::numeric_limits<S>::infinity(); }},
+      {F::bias_max, "bias_max", [](P& p) { p.bias_max = S(-1); }},
+      {F::max_dt_s, "max_dt_s", [](P& p) { p.max_dt_s = S(0); }},
+      {F::detection_thresholds, "detection_thresholds", [](P& p) { p.release_threshold = S(0.2); }},  // > detect 0.1
+      {F::detection_thresholds, "detection_thresholds", [](P& p) { p.release_threshold = S(-0.01); }},
+      {F::detection_thresholds, "detection_thresholds", [](P& p) { p.detect_threshold = S(0.95); }},  // > theta_max 0.9
+      {F::detection_thresholds, "detection_thresholds", [](P& p) { p.detect_threshold = std::numeric_limits<S>::quiet_NaN(); }},
+      {F::detection_thresholds, "detection_thresholds", [](P& p) { p.theta_max = S(0.05); }},  // below detect 0.1
+      {F::persistence_s, "persistence_s", [](P& p) { p.persistence_s = std::numeric_limits<S>::quiet_NaN(); }},
+      {F::min_confidence, "min_confidence", [](P& p) { p.min_confidence = S(1.5); }},
+      {F::loss_theta_fraction, "loss_theta_fraction", [](P& p) { p.loss_theta_fraction = S(0); }},
+      {F::loss_theta_fraction, "loss_theta_fraction", [](P& p) { p.loss_theta_fraction = S(1.01); }},
+      {F::loss_speed_fraction, "loss_speed_fraction", [](P& p) { p.loss_speed_fraction = S(1); }},
+  };
+  // Valid data for every estimator: hover speeds with 10 % less specific force than they
+  // model, rotor 2's telemetry at zero, the allocation short in thrust and yaw.
+  const S w_hover = this->vehicle.mass_kg * this->vehicle.gravity_mps2 / (S(4) * this->vehicle.thrust_coeff);
+  const Vec4<S> w = Vec4<S>::Constant(w_hover);
+  Vec4<S> speed = w.cwiseSqrt();
+  speed(1) = S(0);
+  const Vec3<S> f(S(0), S(0), S(-0.9) * this->vehicle.gravity_mps2);
+  const Vec3<S> gyro(S(0.05), S(-0.02), S(0.01));
+  const Status alloc = Status::thrust_reduced | Status::yaw_reduced;
+  const auto feed = [&](FaultEstimator<S>& est, Status expected, const std::string& what) {
+    for (int k = 0; k < 200; ++k) {
+      ASSERT_EQ(est.update(gyro, f, w, S(1e-3), alloc), expected) << what;
+      ASSERT_EQ(est.update_measured(gyro, f, w, speed, S(1e-3), alloc), expected) << what;
+    }
+  };
+  // The same data change a working estimator's report: the refusal checks below can fail.
+  {
+    FaultEstimator<S> working(this->vehicle, this->M);
+    EXPECT_GT(working.report().confidence.minCoeff(), S(0));
+    feed(working, Status::ok, "working");
+    EXPECT_GT(working.report().time_s, S(0));
+    EXPECT_EQ(working.report().complete_loss & 0x2u, 0x2u);
+    EXPECT_TRUE(working.report().authority_exceeded && working.report().yaw_limited);
+  }
+  const quadftc::Setpoint<S> setpoint{quadftc::Quat<S>::Identity(), S(0)};
+  const quadftc::VehicleState<S> tilted{quadftc::from_euler_zyx<S>(S(0.3), S(0.1), S(0)),
+                                        Vec3<S>(S(0.2), S(0), S(0)), S(0), S(0)};
+  for (const Case& k : cases) {
+    P p{};
+    k.spoil(p);
+    const std::string what = k.name;
+    EXPECT_EQ(p.validate(), k.field) << what;
+    EXPECT_STREQ(quadftc::field_name(p.validate()), k.name);
+    FaultEstimator<S> est(this->vehicle, this->M, p);
+    EXPECT_EQ(est.status(), Status::bad_params) << what;
+    expect_refused_report(est.report(), what + " (constructed)");
+    feed(est, Status::bad_params, what);
+    est.interrupt();
+    est.reset();
+    EXPECT_EQ(est.update(gyro, f, w, S(1e-3)), Status::bad_params) << what;
+    expect_refused_report(est.report(), what + " (after updates)");
+    EXPECT_FALSE(est.started()) << what;
+    EXPECT_FALSE(est.ready()) << what;
+    EXPECT_EQ(est.covariance(), FaultEstimator<S>::ParamMat::Zero()) << what;
+    EXPECT_EQ(est.measured_wrench(), Vec4<S>::Zero()) << what;
+    EXPECT_TRUE(quadftc::all_finite(est.model_wrench(Vec4<S>::Ones(), Vec4<S>::Ones()))) << what;
+    // An AdaptiveFtc carrying these settings (either method) refuses.
+    for (const auto method : {quadftc::AdaptationMethod::gradient, quadftc::AdaptationMethod::composite}) {
+      quadftc::AdaptiveOptions<S> o{};
+      o.method = method;
+      o.estimator = p;
+      EXPECT_EQ(o.validate(), quadftc::AdaptiveOptionsField::estimator) << what;
+      quadftc::AdaptiveFtc<S> ftc(this->vehicle, quadftc::presets::tuned_gains<S>(),
+                                  quadftc::presets::tuned_adaptation<S>(), this->M, {}, o);
+      EXPECT_EQ(ftc.status(), Status::bad_params) << what;
+      EXPECT_EQ(ftc.estimator().status(), Status::bad_params) << what;
+      EXPECT_EQ(ftc.observe(gyro, f, w, S(1e-3), alloc), Status::bad_params) << what;
+      const quadftc::LawOutput<S> out = ftc.compute(tilted, setpoint);
+      EXPECT_EQ(out.status, Status::bad_params) << what;
+      EXPECT_EQ(out.wrench, Vec4<S>::Zero()) << what;
+      EXPECT_EQ(out.z, Vec4<S>::Zero()) << what;
+      quadftc::Allocation<S> a;
+      a.omega_sq = w;
+      a.saturated = 0u;
+      EXPECT_EQ(ftc.adapt(out, a, S(1e-3)), Status::bad_params) << what;
+      EXPECT_EQ(ftc.theta_rho_hat(), Vec4<S>::Zero()) << what;
+      expect_refused_report(ftc.fault_report(), what + " (AdaptiveFtc)");
+    }
+  }
+}
+
+// The edges of every range are valid, and a working estimator accepts data with them.
+TYPED_TEST(FaultEstimatorTest, RangeEdgesAreValid) {
+  using S = TypeParam;
+  FaultEstimatorParams<S> p;
+  p.model = FaultModel::independent;
+  p.motor_time_constant_up_s = S(0);
+  p.motor_time_constant_down_s = S(0);
+  p.fault_prior_std = S(0.05);
+  p.fault_initial_std = S(0.05);  // = prior
+  p.fault_walk_std = S(0);
+  p.fault_jump_std = S(0);
+  p.startup_s = S(0);
+  p.scale_prior_std = S(0);
+  p.scale_walk_std = S(0);
+  p.bias_prior_std = S(0);
+  p.bias_walk_std = S(0);
+  p.scale_min = S(1);
+  p.scale_max = S(1);
+  p.bias_max = S(0);
+  p.theta_max = S(0.5);
+  p.detect_threshold = S(0.5);  // = theta_max
+  p.release_threshold = S(0.5);  // = detect
+  p.persistence_s = S(0);
+  p.min_confidence = S(1);
+  p.loss_theta_fraction = S(1);
+  p.loss_speed_fraction = S(0);
+  EXPECT_TRUE(quadftc::is_valid(p.validate())) << quadftc::field_name(p.validate());
+  EXPECT_STREQ(quadftc::field_name(p.validate()), "none");
+  p.release_threshold = S(0);
+  p.min_confidence = S(0);
+  EXPECT_TRUE(quadftc::is_valid(p.validate())) << quadftc::field_name(p.validate());
+  FaultEstimator<S> est(this->vehicle, this->M, p);
+  EXPECT_EQ(est.status(), Status::ok);
+  const Vec3<S> f(S(0), S(0), -this->vehicle.gravity_mps2);
+  EXPECT_EQ(est.update(Vec3<S>::Zero(), f, Vec4<S>::Constant(est.hover_omega_sq()), S(1e-3)), Status::ok);
+  EXPECT_GT(est.report().time_s, S(0));
+}
+
+// A vehicle that VehicleParams::validate() rejects (also in a field the estimator does not
+// read) or a non-finite mixer: refused the same way.
+TYPED_TEST(FaultEstimatorTest, InvalidVehicleOrMixerIsRefused) {
+  using S = TypeParam;
+  const S nan = std::numeric_limits<S>::quiet_NaN();
+  VehicleParams<S> no_arm = this->vehicle;
+  no_arm.arm_length_m = S(0);
+  VehicleParams<S> no_mass = this->vehicle;
+  no_mass.mass_kg = nan;
+  VehicleParams<S> flat = this->vehicle;
+  flat.inertia_kgm2[2] = S(0);
+  Mat4<S> bad_mixer = this->M;
+  bad_mixer(3, 2) = nan;
+  const Vec3<S> f(S(0), S(0), -this->vehicle.gravity_mps2);
+  const Vec4<S> w = Vec4<S>::Constant(S(1.45e8));
+  const struct {
+    const VehicleParams<S>* v;
+    const Mat4<S>* m;
+    const char* what;
+  } cases[] = {{&no_arm, &this->M, "arm length"}, {&no_mass, &this->M, "mass"}, {&flat, &this->M, "inertia"},
+               {&this->vehicle, &bad_mixer, "mixer"}};
+  for (const auto& k : cases) {
+    FaultEstimator<S> est(*k.v, *k.m);
+    EXPECT_EQ(est.status(), Status::bad_params) << k.what;
+    for (int i = 0; i < 50; ++i) EXPECT_EQ(est.update(Vec3<S>(S(0.1), S(0), S(0)), f, w, S(1e-3)), Status::bad_params);
+    expect_refused_report(est.report(), k.what);
+    EXPECT_EQ(est.hover_omega_sq(), S(0)) << k.what;
+    EXPECT_TRUE(quadftc::all_finite(est.model_wrench(Vec4<S>::Ones(), Vec4<S>::Ones()))) << k.what;
+  }
 }
 
 TYPED_TEST(FaultEstimatorTest, NoHeapUse) {

@@ -64,6 +64,7 @@ enum class AdaptiveOptionsField : std::uint8_t {
   max_dt_s = 1u << 1,
   method = 1u << 2,
   prediction_rate_per_s = 1u << 3,
+  estimator = 1u << 4,  ///< FaultEstimatorParams::validate() names a field
 };
 namespace detail {
 template <>
@@ -87,8 +88,8 @@ struct AdaptiveOptions {
   Scalar max_dt_s = Scalar(0.1);
 
   /// saturation and method one of their enumerators, max_dt_s finite and > 0,
-  /// prediction_rate_per_s finite and >= 0. The estimator's settings are checked by
-  /// FaultEstimator (its status() reports bad_params, and AdaptiveFtc refuses then too).
+  /// prediction_rate_per_s finite and >= 0, estimator valid (FaultEstimatorParams::validate()
+  /// names which of its fields are wrong; the FaultEstimator built from them refuses too).
   [[nodiscard]] constexpr AdaptiveOptionsField validate() const noexcept {
     AdaptiveOptionsField e = AdaptiveOptionsField::none;
     e |= detail::flag_unless(saturation == SaturationPolicy::freeze_saturated ||
@@ -99,6 +100,7 @@ struct AdaptiveOptions {
                              AdaptiveOptionsField::method);
     e |= detail::flag_unless(detail::is_positive(max_dt_s), AdaptiveOptionsField::max_dt_s);
     e |= detail::flag_unless(detail::is_non_negative(prediction_rate_per_s), AdaptiveOptionsField::prediction_rate_per_s);
+    e |= detail::flag_unless(is_valid(estimator.validate()), AdaptiveOptionsField::estimator);
     return e;
   }
 };
@@ -109,6 +111,7 @@ struct AdaptiveOptions {
     case AdaptiveOptionsField::max_dt_s: return "max_dt_s";
     case AdaptiveOptionsField::method: return "method";
     case AdaptiveOptionsField::prediction_rate_per_s: return "prediction_rate_per_s";
+    case AdaptiveOptionsField::estimator: return "estimator";
     default: return "none";
   }
 }

@@ -42,6 +42,44 @@ namespace quadftc {
 /// regularised toward the coupled model and reported with low confidence.
 enum class FaultModel : std::uint8_t { coupled, independent };
 
+/// Fields of FaultEstimatorParams, for FaultEstimatorParams::validate(). One bit per field,
+/// except the two motor time constants (motor_time_constants) and the detection pair
+/// detect_threshold / release_threshold (detection_thresholds), which are checked together.
+enum class FaultEstimatorField : std::uint32_t {
+  none = 0,
+  model = 1u << 0,
+  filter_natural_hz = 1u << 1,
+  filter_damping = 1u << 2,
+  motor_time_constants = 1u << 3,
+  thrust_noise_std = 1u << 4,
+  torque_noise_std = 1u << 5,
+  fault_prior_std = 1u << 6,
+  fault_initial_std = 1u << 7,
+  fault_walk_std = 1u << 8,
+  fault_jump_std = 1u << 9,
+  jump_threshold = 1u << 10,
+  startup_s = 1u << 11,
+  scale_prior_std = 1u << 12,
+  scale_walk_std = 1u << 13,
+  bias_prior_std = 1u << 14,
+  bias_walk_std = 1u << 15,
+  coupling_std = 1u << 16,
+  theta_max = 1u << 17,
+  scale_min = 1u << 18,
+  scale_max = 1u << 19,
+  bias_max = 1u << 20,
+  max_dt_s = 1u << 21,
+  detection_thresholds = 1u << 22,
+  persistence_s = 1u << 23,
+  min_confidence = 1u << 24,
+  loss_theta_fraction = 1u << 25,
+  loss_speed_fraction = 1u << 26,
+};
+namespace detail {
+template <>
+struct is_field_set<FaultEstimatorField> : std::true_type {};
+}  // namespace detail
+
 /// Settings of the estimator. Rates and standard deviations in the unit of the parameter
 /// (theta and c: dimensionless; b: normalised by the row reference, see FaultEstimator).
 template <typename Scalar>
@@ -76,7 +114,102 @@ struct FaultEstimatorParams {
   Scalar min_confidence = Scalar(0.5);          ///< detection needs at least this confidence
   Scalar loss_theta_fraction = Scalar(0.98);    ///< complete loss: theta >= this * theta_max ...
   Scalar loss_speed_fraction = Scalar(0.2);     ///< ... or measured speed below this * modelled speed
+
+  /// The fields outside their range (docs/design.md §10; the estimator refuses then):
+  /// - model: coupled or independent.
+  /// - finite and > 0: filter_natural_hz, filter_damping (the filter of docs/theory.md §11.2
+  ///   needs a positive wn and zeta), thrust_noise_std, torque_noise_std, coupling_std (they
+  ///   are the measurement variances the EKF divides by), jump_threshold, max_dt_s.
+  /// - finite and >= 0: motor_time_constant_up_s and _down_s (0: no motor lag),
+  ///   fault_prior_std, fault_walk_std, fault_jump_std, scale_prior_std, scale_walk_std,
+  ///   bias_prior_std, bias_walk_std (0: that parameter known / not walking), startup_s,
+  ///   persistence_s, bias_max.
+  /// - fault_initial_std in [0, fault_prior_std] (a start above the prior would be capped
+  ///   at once, docs/theory.md §11.4); checked against a valid fault_prior_std only.
+  /// - theta_max in (0, 1): Theta of eq. (15) excludes the complete loss.
+  /// - scale_min in (0, 1], scale_max finite and >= 1: the box of c contains the nominal 1.
+  /// - detection_thresholds: 0 <= release_threshold <= detect_threshold, and
+  ///   detect_threshold < 1 and <= theta_max (when theta_max is valid): a detectable,
+  ///   releasable fault.
+  /// - min_confidence in [0, 1], loss_theta_fraction in (0, 1], loss_speed_fraction in [0, 1).
+  [[nodiscard]] constexpr FaultEstimatorField validate() const noexcept {
+    using detail::flag_unless;
+    using detail::is_non_negative;
+    using detail::is_positive;
+    using F = FaultEstimatorField;
+    F e = F::none;
+    e |= flag_unless(model == FaultModel::coupled || model == FaultModel::independent, F::model);
+    e |= flag_unless(is_positive(filter_natural_hz), F::filter_natural_hz);
+    e |= flag_unless(is_positive(filter_damping), F::filter_damping);
+    e |= flag_unless(is_non_negative(motor_time_constant_up_s) && is_non_negative(motor_time_constant_down_s),
+                     F::motor_time_constants);
+    e |= flag_unless(is_positive(thrust_noise_std), F::thrust_noise_std);
+    e |= flag_unless(is_positive(torque_noise_std), F::torque_noise_std);
+    const bool prior_ok = is_non_negative(fault_prior_std);
+    e |= flag_unless(prior_ok, F::fault_prior_std);
+    e |= flag_unless(is_non_negative(fault_initial_std) && (!prior_ok || fault_initial_std <= fault_prior_std),
+                     F::fault_initial_std);
+    e |= flag_unless(is_non_negative(fault_walk_std), F::fault_walk_std);
+    e |= flag_unless(is_non_negative(fault_jump_std), F::fault_jump_std);
+    e |= flag_unless(is_positive(jump_threshold), F::jump_threshold);
+    e |= flag_unless(is_non_negative(startup_s), F::startup_s);
+    e |= flag_unless(is_non_negative(scale_prior_std), F::scale_prior_std);
+    e |= flag_unless(is_non_negative(scale_walk_std), F::scale_walk_std);
+    e |= flag_unless(is_non_negative(bias_prior_std), F::bias_prior_std);
+    e |= flag_unless(is_non_negative(bias_walk_std), F::bias_walk_std);
+    e |= flag_unless(is_positive(coupling_std), F::coupling_std);
+    const bool theta_max_ok = theta_max > Scalar(0) && theta_max < Scalar(1);
+    e |= flag_unless(theta_max_ok, F::theta_max);
+    e |= flag_unless(scale_min > Scalar(0) && scale_min <= Scalar(1), F::scale_min);
+    e |= flag_unless(is_positive(scale_max) && scale_max >= Scalar(1), F::scale_max);
+    e |= flag_unless(is_non_negative(bias_max), F::bias_max);
+    e |= flag_unless(is_positive(max_dt_s), F::max_dt_s);
+    e |= flag_unless(release_threshold >= Scalar(0) && release_threshold <= detect_threshold &&
+                         detect_threshold < Scalar(1) && (!theta_max_ok || detect_threshold <= theta_max),
+                     F::detection_thresholds);
+    e |= flag_unless(is_non_negative(persistence_s), F::persistence_s);
+    e |= flag_unless(detail::in_range(min_confidence, Scalar(0), Scalar(1)), F::min_confidence);
+    e |= flag_unless(loss_theta_fraction > Scalar(0) && loss_theta_fraction <= Scalar(1), F::loss_theta_fraction);
+    e |= flag_unless(loss_speed_fraction >= Scalar(0) && loss_speed_fraction < Scalar(1), F::loss_speed_fraction);
+    return e;
+  }
 };
+
+/// Name of the lowest field in the set ("none" for the empty set), for desktop logs; the
+/// two groups are named motor_time_constants and detection_thresholds.
+[[nodiscard]] constexpr const char* field_name(FaultEstimatorField set) noexcept {
+  using F = FaultEstimatorField;
+  switch (detail::lowest_field(set)) {
+    case F::model: return "model";
+    case F::filter_natural_hz: return "filter_natural_hz";
+    case F::filter_damping: return "filter_damping";
+    case F::motor_time_constants: return "motor_time_constants";
+    case F::thrust_noise_std: return "thrust_noise_std";
+    case F::torque_noise_std: return "torque_noise_std";
+    case F::fault_prior_std: return "fault_prior_std";
+    case F::fault_initial_std: return "fault_initial_std";
+    case F::fault_walk_std: return "fault_walk_std";
+    case F::fault_jump_std: return "fault_jump_std";
+    case F::jump_threshold: return "jump_threshold";
+    case F::startup_s: return "startup_s";
+    case F::scale_prior_std: return "scale_prior_std";
+    case F::scale_walk_std: return "scale_walk_std";
+    case F::bias_prior_std: return "bias_prior_std";
+    case F::bias_walk_std: return "bias_walk_std";
+    case F::coupling_std: return "coupling_std";
+    case F::theta_max: return "theta_max";
+    case F::scale_min: return "scale_min";
+    case F::scale_max: return "scale_max";
+    case F::bias_max: return "bias_max";
+    case F::max_dt_s: return "max_dt_s";
+    case F::detection_thresholds: return "detection_thresholds";
+    case F::persistence_s: return "persistence_s";
+    case F::min_confidence: return "min_confidence";
+    case F::loss_theta_fraction: return "loss_theta_fraction";
+    case F::loss_speed_fraction: return "loss_speed_fraction";
+    default: return "none";
+  }
+}
 
 /// What the estimator concluded, every field finite. Bit s of a mask refers to rotor s.
 template <typename Scalar>
@@ -110,12 +243,28 @@ class FaultEstimator {
   static constexpr int kBias = 5;
   static constexpr int kThetaBeta = 8;
 
-  /// @param mixer healthy M (mixer.hpp); its rows give the row references below.
-  /// Bad settings (non-finite, out of range) are replaced by the defaults and raise bad_params.
+  /// @param vehicle VehicleParams::validate() (every field, as the laws require).
+  /// @param mixer healthy M (mixer.hpp), finite; its rows give the row references below.
+  /// @param params FaultEstimatorParams::validate().
+  /// Invalid configuration (any of the three) is refused, never replaced (docs/design.md
+  /// §10): status() reports bad_params, update() and update_measured() change nothing and
+  /// return bad_params, and report() stays the default FaultReport (theta 0, confidence 0,
+  /// nothing detected, c = 1, zero bias, time 0); parameters(), covariance(), measured and
+  /// model wrench and hover_omega_sq() are zero except c = 1 (row_reference() is ones).
+  /// params() returns the settings as given, for logs.
   FaultEstimator(const VehicleParams<Scalar>& vehicle, const Mat4<Scalar>& mixer,
                  const FaultEstimatorParams<Scalar>& params = {}) noexcept
       : params_(params), mixer_(mixer) {
-    check_params(vehicle);
+    const bool mixer_ok = all_finite(mixer);
+    if (!mixer_ok || !is_valid(params.validate()) || !is_valid(vehicle.validate())) {
+      status_ = Status::bad_params;
+      if (!mixer_ok) mixer_.setZero();
+      inertia_kgm2_.setZero();
+      mass_kg_ = Scalar(0);
+      hover_w_ = Scalar(0);
+    } else {
+      set_model(vehicle);
+    }
     reset();
   }
 
@@ -123,6 +272,7 @@ class FaultEstimator {
   /// now until the next sample (post-saturation), dt since the previous sample, and the
   /// allocation's status bits (for authority_exceeded / yaw_limited).
   /// Non-finite input or a bad dt: nothing changes (Status::estimator_held or bad_dt).
+  /// Refused configuration: nothing changes, bad_params.
   Status update(const Vec3<Scalar>& gyro_rad_s, const Vec3<Scalar>& specific_force_mps2,
                 const Vec& applied_omega_sq, Scalar dt_s, Status allocation_status = Status::ok) noexcept {
     return update_impl(gyro_rad_s, specific_force_mps2, applied_omega_sq, nullptr, dt_s, allocation_status);
@@ -135,13 +285,18 @@ class FaultEstimator {
     return update_impl(gyro_rad_s, specific_force_mps2, applied_omega_sq, &measured_speed, dt_s, allocation_status);
   }
 
-  /// Healthy estimates, prior covariance, filters and detection cleared.
+  /// Healthy estimates, prior covariance, filters and detection cleared (refused
+  /// configuration: the refused state of the constructor, no settings read).
   void reset() noexcept {
     p_.setZero();
     p_(kScale) = Scalar(1);
     cov_.setZero();
     prior_var_.setZero();
     walk_var_.setZero();
+    if (refused()) {
+      clear_state();
+      return;
+    }
     const Scalar fp = params_.fault_prior_std * params_.fault_prior_std;
     const Scalar fw = params_.fault_walk_std * params_.fault_walk_std;
     for (int s = 0; s < 4; ++s) {
@@ -165,17 +320,7 @@ class FaultEstimator {
       cov_(i, i) = params_.fault_initial_std * params_.fault_initial_std;
       if (independent()) cov_(kThetaBeta + i, kThetaBeta + i) = cov_(i, i);
     }
-    filt_.setZero();
-    filt_rate_.setZero();
-    input_prev_.setZero();
-    speed_model_.setZero();
-    command_prev_.setZero();
-    started_ = false;
-    filters_ready_ = false;
-    settle_left_s_ = Scalar(0);
-    above_s_.setZero();
-    below_s_.setZero();
-    report_ = FaultReport<Scalar>{};
+    clear_state();
     fill_report();
   }
 
@@ -234,86 +379,28 @@ class FaultEstimator {
   static constexpr int kChannels = 11;
   using ChanVec = Eigen::Matrix<Scalar, kChannels, 1>;
 
-  void check_params(const VehicleParams<Scalar>& vehicle) noexcept {
-    const FaultEstimatorParams<Scalar> d{};
-    auto positive = [this](Scalar& x, Scalar fallback) {
-      if (!(std::isfinite(x) && x > Scalar(0))) {
-        x = fallback;
-        status_ |= Status::bad_params;
-      }
-    };
-    auto non_negative = [this](Scalar& x, Scalar fallback) {
-      if (!(std::isfinite(x) && x >= Scalar(0))) {
-        x = fallback;
-        status_ |= Status::bad_params;
-      }
-    };
-    positive(params_.filter_natural_hz, d.filter_natural_hz);
-    positive(params_.filter_damping, d.filter_damping);
-    non_negative(params_.motor_time_constant_up_s, d.motor_time_constant_up_s);
-    non_negative(params_.motor_time_constant_down_s, d.motor_time_constant_down_s);
-    positive(params_.thrust_noise_std, d.thrust_noise_std);
-    positive(params_.torque_noise_std, d.torque_noise_std);
-    non_negative(params_.fault_prior_std, d.fault_prior_std);
-    non_negative(params_.fault_walk_std, d.fault_walk_std);
-    if (!(params_.fault_initial_std >= Scalar(0) && params_.fault_initial_std <= params_.fault_prior_std)) {
-      params_.fault_initial_std = params_.fault_prior_std < d.fault_initial_std ? params_.fault_prior_std
-                                                                                 : d.fault_initial_std;
-      status_ |= Status::bad_params;
-    }
-    non_negative(params_.scale_prior_std, d.scale_prior_std);
-    non_negative(params_.scale_walk_std, d.scale_walk_std);
-    non_negative(params_.bias_prior_std, d.bias_prior_std);
-    non_negative(params_.bias_walk_std, d.bias_walk_std);
-    positive(params_.coupling_std, d.coupling_std);
-    non_negative(params_.fault_jump_std, d.fault_jump_std);
-    positive(params_.jump_threshold, d.jump_threshold);
-    non_negative(params_.startup_s, d.startup_s);
-    positive(params_.max_dt_s, d.max_dt_s);
-    non_negative(params_.persistence_s, d.persistence_s);
-    non_negative(params_.bias_max, d.bias_max);
-    if (!(params_.theta_max > Scalar(0) && params_.theta_max < Scalar(1))) {
-      params_.theta_max = d.theta_max;
-      status_ |= Status::bad_params;
-    }
-    if (!(params_.scale_min > Scalar(0) && params_.scale_min <= Scalar(1) && params_.scale_max >= Scalar(1) &&
-          std::isfinite(params_.scale_max))) {
-      params_.scale_min = d.scale_min;
-      params_.scale_max = d.scale_max;
-      status_ |= Status::bad_params;
-    }
-    if (!(params_.release_threshold >= Scalar(0) && params_.release_threshold <= params_.detect_threshold &&
-          params_.detect_threshold <= params_.theta_max)) {
-      params_.release_threshold = d.release_threshold;
-      params_.detect_threshold = d.detect_threshold;
-      status_ |= Status::bad_params;
-    }
-    if (!(params_.min_confidence >= Scalar(0) && params_.min_confidence <= Scalar(1))) {
-      params_.min_confidence = d.min_confidence;
-      status_ |= Status::bad_params;
-    }
-    if (!(params_.loss_theta_fraction > Scalar(0) && params_.loss_theta_fraction <= Scalar(1))) {
-      params_.loss_theta_fraction = d.loss_theta_fraction;
-      status_ |= Status::bad_params;
-    }
-    if (!(params_.loss_speed_fraction >= Scalar(0) && params_.loss_speed_fraction < Scalar(1))) {
-      params_.loss_speed_fraction = d.loss_speed_fraction;
-      status_ |= Status::bad_params;
-    }
-    if (!all_finite(mixer_)) {
-      mixer_ = Mat4<Scalar>::Zero();
-      status_ |= Status::bad_params;
-    }
+  [[nodiscard]] bool refused() const noexcept { return has(status_, Status::bad_params); }
+
+  // Filters, speed model, detection and report cleared (reset(), both ways).
+  void clear_state() noexcept {
+    filt_.setZero();
+    filt_rate_.setZero();
+    input_prev_.setZero();
+    speed_model_.setZero();
+    command_prev_.setZero();
+    started_ = false;
+    filters_ready_ = false;
+    settle_left_s_ = Scalar(0);
+    above_s_.setZero();
+    below_s_.setZero();
+    report_ = FaultReport<Scalar>{};
+  }
+
+  // Rigid body and row references from a validated vehicle and a finite mixer.
+  void set_model(const VehicleParams<Scalar>& vehicle) noexcept {
     mass_kg_ = vehicle.mass_kg;
-    Scalar g = vehicle.gravity_mps2;
+    const Scalar g = vehicle.gravity_mps2;
     inertia_kgm2_ = Vec3<Scalar>(vehicle.inertia_kgm2[0], vehicle.inertia_kgm2[1], vehicle.inertia_kgm2[2]);
-    if (!(std::isfinite(mass_kg_) && mass_kg_ > Scalar(0) && std::isfinite(g) && g > Scalar(0) &&
-          all_finite(inertia_kgm2_) && inertia_kgm2_.minCoeff() > Scalar(0))) {
-      mass_kg_ = Scalar(1);
-      g = Constants<Scalar>::standard_gravity();
-      inertia_kgm2_.setConstant(Scalar(1e-3));
-      status_ |= Status::bad_params;
-    }
     const Scalar thrust_sum = mixer_.row(0).sum();
     hover_w_ = thrust_sum > Scalar(0) ? mass_kg_ * g / thrust_sum : Scalar(1);
     row_ref_(0) = mass_kg_ * g;
@@ -352,6 +439,7 @@ class FaultEstimator {
 
   Status update_impl(const Vec3<Scalar>& gyro, const Vec3<Scalar>& force, const Vec& applied, const Vec* measured,
                      Scalar dt_s, Status allocation_status) noexcept {
+    if (refused()) return Status::bad_params;
     if (!(dt_s > Scalar(0) && dt_s <= params_.max_dt_s)) return Status::bad_dt;  // NaN fails too
     if (!all_finite(gyro) || !all_finite(force) || !all_finite(applied) ||
         (measured != nullptr && !all_finite(*measured))) {
