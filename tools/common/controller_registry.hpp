@@ -7,8 +7,10 @@
 // allocation-free). To add a controller: add its type to AnyController and one row to
 // controller_table(); both CLIs, their --help and the campaign's default list pick it up.
 //
-// Today "adaptive" and "adaptive-gradient" are both the tracking-error gradient law of
-// eqs. (28)-(34) (quadftc::AdaptiveFtc); "adaptive" becomes the composite law when it lands.
+// "adaptive" is quadftc::AdaptiveFtc with the composite law (AdaptationMethod::composite: the
+// gradient of eqs. (28)-(34) plus the fault estimator's prediction error, docs/theory.md §9);
+// "adaptive-gradient" is the paper's tracking-error gradient law alone (the library default).
+// Both carry the fault estimator, so both report a FaultReport.
 
 #include <array>
 #include <cstddef>
@@ -40,13 +42,21 @@ struct ControllerRow {
 
 namespace detail {
 template <typename S>
-AnyController<S> make_gradient_adaptive(const ControllerSettings& s) {
+AnyController<S> make_adaptive_with(const ControllerSettings& s, AdaptationMethod method) {
   AdaptationGains<S> a = s.paper_preset ? presets::paper_adaptation<S>() : presets::tuned_adaptation<S>();
   for (std::size_t r = 0; r < 4; ++r) {
     if (s.sigma_rho >= 0.0) a.sigma_rho[r] = static_cast<S>(s.sigma_rho);
     if (s.sigma_kappa >= 0.0) a.sigma_kappa[r] = static_cast<S>(s.sigma_kappa);
   }
-  return sim::make_adaptive<S>(s.paper_preset, s.altitude, a);
+  return sim::make_adaptive<S>(s.paper_preset, s.altitude, a, method);
+}
+template <typename S>
+AnyController<S> make_composite_adaptive(const ControllerSettings& s) {
+  return make_adaptive_with<S>(s, AdaptationMethod::composite);
+}
+template <typename S>
+AnyController<S> make_gradient_adaptive(const ControllerSettings& s) {
+  return make_adaptive_with<S>(s, AdaptationMethod::gradient);
 }
 template <typename S>
 AnyController<S> make_nominal(const ControllerSettings& s) {
@@ -70,7 +80,8 @@ AnyController<S> make_indi_adaptive(const ControllerSettings& s) {
 template <typename S>
 [[nodiscard]] inline const std::array<ControllerRow<S>, 6>& controller_table() {
   static const std::array<ControllerRow<S>, 6> table{{
-      {"adaptive", "adaptive FTC (today: the gradient law of eqs. 28-34)", true, &detail::make_gradient_adaptive<S>},
+      {"adaptive", "adaptive FTC, composite law (eqs. 28-34 plus the fault estimator's prediction error)", true,
+       &detail::make_composite_adaptive<S>},
       {"adaptive-gradient", "adaptive FTC, the paper's tracking-error gradient law (eqs. 28-34)", true,
        &detail::make_gradient_adaptive<S>},
       {"nominal", "nominal backstepping (eqs. 25-26)", false, &detail::make_nominal<S>},

@@ -76,8 +76,10 @@ if(QUADFTC_BUILD_TESTS)
     add_test(NAME sim_cli_tilt20_metrics_match_csv
       COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_metrics.py ${sim_out}/tilt20_nominal)
     set_tests_properties(sim_cli_tilt20_metrics_match_csv PROPERTIES DEPENDS sim_cli_tilt20_nominal)
-    # INDI (plain and adaptive) on exp1: stable, metrics recomputed from the CSV, estimates in Theta.
-    foreach(indi indi indi-adaptive)
+    # INDI (plain and adaptive) and the paper's gradient adaptive law on exp1 ("adaptive", the
+    # composite law, is sim_cli_exp1_adaptive above): stable, metrics recomputed from the CSV,
+    # estimates in Theta.
+    foreach(indi indi indi-adaptive adaptive-gradient)
       add_test(NAME sim_cli_exp1_${indi}
         COMMAND quadftc-sim --scenario exp1 --controller ${indi} --preset tuned
                 --out ${sim_out}/exp1_${indi} --seed 1 --log-every 1)

@@ -34,17 +34,24 @@ template <typename Scalar>
 
 /// Adaptive FTC, eqs. (28)-(34): Table 2 (`paper`) or the tuned gains and adaptation
 /// rates, with the library's default saturation policy (estimates of saturated rotors held).
+/// `method`: the paper's tracking-error gradient law (default) or the composite law that
+/// adds the fault estimator's prediction error (docs/theory.md §9).
 template <typename Scalar>
 [[nodiscard]] inline AdaptiveFtc<Scalar> make_adaptive(bool paper, bool altitude,
-                                                       const AdaptationGains<Scalar>& adaptation) noexcept {
+                                                       const AdaptationGains<Scalar>& adaptation,
+                                                       AdaptationMethod method = AdaptationMethod::gradient) noexcept {
   const VehicleParams<Scalar> v = presets::paper_testbed<Scalar>();
+  AdaptiveOptions<Scalar> options{};
+  options.method = method;
   return AdaptiveFtc<Scalar>(v, paper ? presets::paper_gains<Scalar>() : presets::tuned_gains<Scalar>(), adaptation,
-                             plus_mixer<Scalar>(v), law_options<Scalar>(altitude));
+                             plus_mixer<Scalar>(v), law_options<Scalar>(altitude), options);
 }
 template <typename Scalar>
-[[nodiscard]] inline AdaptiveFtc<Scalar> make_adaptive(bool paper, bool altitude) noexcept {
+[[nodiscard]] inline AdaptiveFtc<Scalar> make_adaptive(bool paper, bool altitude,
+                                                       AdaptationMethod method = AdaptationMethod::gradient) noexcept {
   return make_adaptive<Scalar>(paper, altitude,
-                               paper ? presets::paper_adaptation<Scalar>() : presets::tuned_adaptation<Scalar>());
+                               paper ? presets::paper_adaptation<Scalar>() : presets::tuned_adaptation<Scalar>(),
+                               method);
 }
 
 /// Upper bound of the estimate set (0 for controllers without estimates, has_estimates_v).
