@@ -118,6 +118,25 @@ def main():
             for v in m[key]:
                 if v is None or not (0.0 <= v <= m["theta_max"]):
                     fail(f"{key} = {m[key]} outside [0, {m['theta_max']}]")
+    fr = m.get("fault_report")
+    if fr is not None:
+        # Estimator report: confidences in [0, 1], estimates finite; a rotor detected by the
+        # end has a first detection, and no first detection precedes the fault.
+        for key in ("confidence", "confidence_drag"):
+            for v in fr[key]:
+                if v is None or not (0.0 <= v <= 1.0):
+                    fail(f"fault_report.{key} = {fr[key]} outside [0, 1]")
+        for key in ("theta", "theta_drag"):
+            for v in fr[key]:
+                if v is None or not math.isfinite(v):
+                    fail(f"fault_report.{key} = {fr[key]} not finite")
+        t_f = m["fault_time_s"]
+        for s in range(4):
+            first = fr["first_detect_time_s"][s]
+            if fr["detected"][s] and first is None:
+                fail(f"fault_report: rotor {s + 1} detected at the end but first_detect_time_s is null")
+            if stable and first is not None and t_f is not None and first < t_f:
+                fail(f"fault_report: rotor {s + 1} detected at {first} s, before the fault at {t_f} s")
     print("check_metrics: OK")
 
 

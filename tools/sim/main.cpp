@@ -237,11 +237,18 @@ int run(const Options& o, const Resolved<S>& rv, Controller controller) {
   long step = 0;
   const long steps = loop.step_count();
   S max_theta_hat = S(0);  // largest estimate at any step: "the estimates must not drift"
+  constexpr bool has_estimator = detail::has_fault_estimator<Controller>::value;
+  // Simulated time of the first step whose FaultReport flags each rotor; -1: never.
+  Vec4<S> first_detect_time_s = Vec4<S>::Constant(S(-1));
   for (; step < steps; ++step) {
     const auto t0 = std::chrono::steady_clock::now();
     const sim::StepRecord<S> rec = loop.step();
     busy_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     max_theta_hat = std::max({max_theta_hat, rec.theta_rho_hat.maxCoeff(), rec.theta_kappa_hat.maxCoeff()});
+    if constexpr (has_estimator) {
+      for (int r = 0; r < 4; ++r)
+        if (first_detect_time_s(r) < S(0) && ((rec.fault.detected >> r) & 1u) != 0u) first_detect_time_s(r) = rec.t_s;
+    }
     if (step % o.log_every == 0 || step + 1 == steps || loop.metrics().diverged()) csv_row(csv, rec);
     if (loop.metrics().diverged()) break;  // the state is no longer meaningful
   }
@@ -286,6 +293,36 @@ int run(const Options& o, const Resolved<S>& rv, Controller controller) {
   js["altitude_change_m"] = num(static_cast<double>(loop.altitude_change_m()));
   js["altitude_loss_m"] = num(static_cast<double>(loop.altitude_loss_m()));
   js["rms_tilt_estimate_deg"] = num(static_cast<double>(loop.estimate_metrics().rms_tilt_deg()));
+  if constexpr (has_estimator) {
+    // The controller's FaultEstimator at the end of the run (fault_estimator.hpp), plus the
+    // first detection per rotor over the run on the simulation clock (null: never detected).
+    const FaultReport<S>& fr = loop.controller().fault_report();
+    const auto bits4 = [](std::uint8_t b) {
+      nlohmann::ordered_json a = nlohmann::ordered_json::array();
+      for (int i = 0; i < 4; ++i) a.push_back(((b >> i) & 1u) != 0u);
+      return a;
+    };
+    const auto times4 = [&](const Vec4<S>& t) {
+      nlohmann::ordered_json a = nlohmann::ordered_json::array();
+      for (int i = 0; i < 4; ++i) a.push_back(t(i) >= S(0) ? num(static_cast<double>(t(i))) : nlohmann::ordered_json());
+      return a;
+    };
+    nlohmann::ordered_json f;
+    f["theta"] = vec4(fr.theta);
+    f["theta_drag"] = vec4(fr.theta_drag);
+    f["confidence"] = vec4(fr.confidence);
+    f["confidence_drag"] = vec4(fr.confidence_drag);
+    f["detected"] = bits4(fr.detected);
+    f["detect_time_s"] = times4(fr.detect_time_s);
+    f["complete_loss"] = bits4(fr.complete_loss);
+    f["low_confidence"] = bits4(fr.low_confidence);
+    f["authority_exceeded"] = fr.authority_exceeded;
+    f["yaw_limited"] = fr.yaw_limited;
+    f["thrust_scale"] = num(static_cast<double>(fr.thrust_scale));
+    f["estimator_time_s"] = num(static_cast<double>(fr.time_s));
+    f["first_detect_time_s"] = times4(first_detect_time_s);
+    js["fault_report"] = f;
+  }
   js["control_steps"] = step < steps ? step + 1 : steps;
   js["sim_speed_x_realtime"] = num(busy_s > 0.0 ? simulated_s / busy_s : std::numeric_limits<double>::quiet_NaN());
   std::ofstream jf(json_path);

@@ -118,6 +118,7 @@ struct StepRecord {
   Scalar velocity_z_mps = Scalar(0);
   std::uint8_t saturated = 0u;      ///< Allocation::saturated bits
   std::uint32_t status = 0u;        ///< OR of every stage's quadftc::Status bits
+  FaultReport<Scalar> fault{};      ///< StepResult::fault (healthy default without an estimator)
 };
 
 /// Hook that leaves the IMU sample alone: hook(ImuMeasurement&, t_s).
@@ -218,6 +219,7 @@ class ClosedLoop {
     r.velocity_z_mps = y.velocity_mps.z();
     r.saturated = out.saturated;
     r.status = bits(status);
+    r.fault = out.fault;
     const bool finite = all_finite(y.position_m) && all_finite(y.velocity_mps) && all_finite(y.body_rate_rad_s);
     const bool outputs_finite = all_finite(y.attitude) && all_finite(r.attitude_estimate) && all_finite(out.omega_sq) &&
                                 all_finite(out.speed) && all_finite(out.pulse_width_us) && all_finite(out.wrench) &&
