@@ -62,33 +62,46 @@ struct Case {
   bool series = false;         // write a time-series CSV
 };
 
-// ===== Fault-report adapter: the one place to switch when fault_estimator.hpp lands =====
-// Today the per-rotor estimates are StepResult's theta_rho_hat / theta_kappa_hat of the
-// adaptive law (1 - alpha_hat, 1 - beta_hat), and "detected" is a threshold detector on them
-// (campaign.json "detection": kDetectionSource): rotor s is flagged when
-// max(theta_rho_hat_s, theta_kappa_hat_s) > 0.10 and cleared below 0.05. At merge, read the
-// FaultReport (estimate, detected bitmask) from the step record instead and change the label.
-constexpr const char* kDetectionSource = "threshold on theta_hat (set > 0.10, clear < 0.05); not the FaultReport";
+// ===== Fault-report adapter: where the per-rotor estimates and detections come from =====
+// Controllers with a fault estimator (quadftc::detail::has_fault_estimator: the adaptive laws)
+// give the StepRecord's FaultReport (fault_estimator.hpp): theta, theta_drag as the thrust and
+// drag losses (1 - alpha_hat, 1 - beta_hat) and its detected mask (threshold, hysteresis and
+// persistence of the estimator). Controllers with estimates but no fault estimator
+// (indi-adaptive) give StepResult's theta_rho_hat / theta_kappa_hat and a stand-in threshold
+// detector on them: rotor s is flagged when max(theta_rho_hat_s, theta_kappa_hat_s) > 0.10 and
+// cleared below 0.05. campaign.json "detection" (kDetectionSource) says so.
+constexpr const char* kDetectionSource =
+    "FaultReport (theta, theta_drag, detected) for controllers with a fault estimator; "
+    "threshold on theta_hat (set > 0.10, clear < 0.05) for the others";
 struct EstimateView {
-  std::array<double, 4> thrust_loss{};  // theta_rho_hat: 1 - alpha_hat
-  std::array<double, 4> drag_loss{};    // theta_kappa_hat: 1 - beta_hat
+  std::array<double, 4> thrust_loss{};  // 1 - alpha_hat
+  std::array<double, 4> drag_loss{};    // 1 - beta_hat
   std::uint8_t detected = 0u;
 };
 class EstimateAdapter {
  public:
-  template <typename S>
+  template <class Law, typename S>
   EstimateView update(const quadftc::sim::StepRecord<S>& r) {
     EstimateView v;
-    for (int s = 0; s < 4; ++s) {
-      v.thrust_loss[static_cast<std::size_t>(s)] = static_cast<double>(r.theta_rho_hat(s));
-      v.drag_loss[static_cast<std::size_t>(s)] = static_cast<double>(r.theta_kappa_hat(s));
-      const double e = std::max(v.thrust_loss[static_cast<std::size_t>(s)], v.drag_loss[static_cast<std::size_t>(s)]);
-      const auto bit = static_cast<std::uint8_t>(1u << s);
-      if (e > 0.10) flags_ = static_cast<std::uint8_t>(flags_ | bit);
-      if (e < 0.05) flags_ = static_cast<std::uint8_t>(flags_ & ~bit);
+    if constexpr (quadftc::detail::has_fault_estimator<Law>::value) {
+      for (int s = 0; s < 4; ++s) {
+        v.thrust_loss[static_cast<std::size_t>(s)] = static_cast<double>(r.fault.theta(s));
+        v.drag_loss[static_cast<std::size_t>(s)] = static_cast<double>(r.fault.theta_drag(s));
+      }
+      v.detected = r.fault.detected;
+      return v;
+    } else {
+      for (int s = 0; s < 4; ++s) {
+        v.thrust_loss[static_cast<std::size_t>(s)] = static_cast<double>(r.theta_rho_hat(s));
+        v.drag_loss[static_cast<std::size_t>(s)] = static_cast<double>(r.theta_kappa_hat(s));
+        const double e = std::max(v.thrust_loss[static_cast<std::size_t>(s)], v.drag_loss[static_cast<std::size_t>(s)]);
+        const auto bit = static_cast<std::uint8_t>(1u << s);
+        if (e > 0.10) flags_ = static_cast<std::uint8_t>(flags_ | bit);
+        if (e < 0.05) flags_ = static_cast<std::uint8_t>(flags_ & ~bit);
+      }
+      v.detected = flags_;
+      return v;
     }
-    v.detected = flags_;
-    return v;
   }
 
  private:
@@ -181,7 +194,7 @@ Record fly(const Case& c, const Law& law, bool estimates, const std::string& ser
   for (long i = 0; i < steps; ++i) {
     const quadftc::sim::StepRecord<S> r = loop.step();
     const double t = static_cast<double>(r.t_s);
-    const EstimateView v = adapter.update(r);
+    const EstimateView v = adapter.update<Law>(r);
     const auto err_faulted = [&]() {
       double e = 0.0;
       for (int s = 0; s < 4; ++s) {
