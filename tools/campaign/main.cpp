@@ -219,7 +219,8 @@ Record fly(const Case& c, const Law& law, bool estimates, const std::string& ser
     }
     prev = v.detected;
     if (std::isnan(rec.est_error_faulted_0p5s) && t >= onset + 0.5) rec.est_error_faulted_0p5s = err_faulted();
-    if (i + 1 == steps) rec.est_error_faulted = err_faulted();
+    // End of the run: the last step, or the step the run diverged at (the loop stops there).
+    if (i + 1 == steps || loop.metrics().diverged()) rec.est_error_faulted = err_faulted();
     if (csv != nullptr && i % 10 == 0) {
       std::fprintf(csv, "%.4f", t);
       for (int s = 0; s < 4; ++s) std::fprintf(csv, ",%.5g", static_cast<double>(r.alpha(s)));
