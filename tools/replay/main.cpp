@@ -51,6 +51,7 @@ int main(int argc, char** argv) {
   const auto vehicle = quadftc::presets::rflysim_x450<double>();
   const auto pwm = quadftc::presets::rflysim_x450_pwm<double>();
   const replay::Detection d = replay::run(data, vehicle, pwm, config);
+  const replay::EstimatorDetection e = replay::run_estimator(data, vehicle, pwm, config);
 
   if (json) {
     nlohmann::json j;
@@ -64,6 +65,14 @@ int main(int argc, char** argv) {
     j["injection_time_s"] = data.has_injection ? nlohmann::json(data.injection_time_s) : nlohmann::json(nullptr);
     j["delay_s"] = d.detected && data.has_injection ? nlohmann::json(d.time_s - data.injection_time_s)
                                                     : nlohmann::json(nullptr);
+    j["estimator_detected_rotor"] = e.detected ? nlohmann::json(e.rotor + 1) : nlohmann::json(nullptr);
+    j["estimator_detect_time_s"] = e.detected ? nlohmann::json(e.time_s) : nlohmann::json(nullptr);
+    j["estimator_delay_s"] = e.detected && data.has_injection ? nlohmann::json(e.time_s - data.injection_time_s)
+                                                              : nlohmann::json(nullptr);
+    nlohmann::json theta = nlohmann::json::array();
+    for (int r = 0; r < 4; ++r) theta.push_back(e.report.theta(r));
+    j["estimator_theta"] = theta;
+    j["estimator_complete_loss_mask"] = e.report.complete_loss;
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
   }
@@ -79,6 +88,13 @@ int main(int argc, char** argv) {
     std::printf("\n");
   } else {
     std::printf("no rotor loss detected\n");
+  }
+  if (e.detected) {
+    std::printf("FaultEstimator: motor %d at %.6f s", e.rotor + 1, e.time_s);
+    if (data.has_injection) std::printf(", %.1f ms after the injection", (e.time_s - data.injection_time_s) * 1e3);
+    std::printf("\n");
+  } else {
+    std::printf("FaultEstimator: no rotor detected\n");
   }
   return 0;
 }

@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "quadftc/fault_estimator.hpp"
 #include "quadftc/mixer.hpp"
 #include "quadftc/params.hpp"
 #include "quadftc/presets.hpp"
@@ -173,6 +174,9 @@ class RotorLossDetector {
     }
   }
 
+  /// Rotor speeds after the motor lag at the last update() [unit of rho].
+  [[nodiscard]] const Vec4<double>& speed() const noexcept { return speed_; }
+
   /// THE drop-in function: one gyro sample in, the rotor reported (if any) out.
   DetectorOutput update(double t_s, const Vec3<double>& gyro_rad_s) noexcept {
     DetectorOutput out;
@@ -304,6 +308,62 @@ inline Detection run(const ReplayData& data, const VehicleParams<double>& vehicl
       return d;
     }
   }
+  return d;
+}
+
+/// Result of the FaultEstimator run over a log (first detection).
+struct EstimatorDetection {
+  bool detected = false;
+  int rotor = -1;        ///< 0-based, the lowest rotor of the first non-empty detected mask
+  double time_s = 0.0;   ///< log clock
+  FaultReport<double> report{};  ///< at the first detection (or the end of the log without one)
+};
+
+/// The library's FaultEstimator (fault_estimator.hpp) offline on the same samples: gyro and
+/// specific force of each IMU sample, the squared rotor speeds of RotorLossDetector::speed()
+/// (PWM map and motor lag), the X mixer. It runs only while the detector is active
+/// (airborne and settled); the estimator is interrupted whenever it is not (no ground contact
+/// in its model). The first sample with a non-empty detected mask wins.
+inline EstimatorDetection run_estimator(const ReplayData& data, const VehicleParams<double>& vehicle,
+                                        const PwmParams<double>& pwm, const DetectorConfig& config,
+                                        const FaultEstimatorParams<double>& params = {}) {
+  RotorLossDetector detector(vehicle, pwm, config);
+  FaultEstimator<double> estimator(vehicle, x_mixer(vehicle), params);
+  EstimatorDetection d;
+  std::size_t next_output = 0;
+  bool was_active = false;
+  double last_t = 0.0;
+  for (const ImuSample& s : data.imu) {
+    while (next_output < data.outputs.size() && data.outputs[next_output].time_s <= s.time_s) {
+      detector.set_outputs(data.outputs[next_output].pwm_us);
+      ++next_output;
+    }
+    const DetectorOutput o = detector.update(s.time_s, s.gyro_rad_s);
+    if (!o.active) {
+      if (was_active) estimator.interrupt();
+      was_active = false;
+      last_t = s.time_s;
+      continue;
+    }
+    const double dt = s.time_s - last_t;
+    last_t = s.time_s;
+    if (!was_active) estimator.interrupt();
+    was_active = true;
+    (void)estimator.update(s.gyro_rad_s, s.accel_mps2, detector.speed().cwiseAbs2(), dt);
+    const std::uint8_t mask = estimator.report().detected;
+    if (mask != 0u) {
+      d.detected = true;
+      for (int r = 0; r < 4; ++r)
+        if (((mask >> r) & 1u) != 0u) {
+          d.rotor = r;
+          break;
+        }
+      d.time_s = s.time_s;
+      d.report = estimator.report();
+      return d;
+    }
+  }
+  d.report = estimator.report();
   return d;
 }
 
