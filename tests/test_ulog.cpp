@@ -306,6 +306,34 @@ TEST(RotorLossReplay, DetectsEachRotorAfterTheFaultOnly) {
   EXPECT_GT(none.active_samples, 3000u);
 }
 
+// The library's FaultEstimator on the same synthetic flights (replay::run_estimator): the
+// accelerometer reads the hover specific force (0, 0, -g) FRD; the lost rotor and no other,
+// after the fault only, and nothing without a fault.
+replay::ReplayData with_hover_accel(replay::ReplayData d) {
+  const auto v = quadftc::presets::rflysim_x450<double>();
+  for (auto& i : d.imu) i.accel_mps2 = quadftc::Vec3<double>(0.0, 0.0, -v.gravity_mps2);
+  return d;
+}
+
+TEST(RotorLossReplay, FaultEstimatorFindsTheLostRotorAfterTheFaultOnly) {
+  const auto v = quadftc::presets::rflysim_x450<double>();
+  const auto pwm = quadftc::presets::rflysim_x450_pwm<double>();
+  for (int lost = 0; lost < 4; ++lost) {
+    const double t_fault = 20.0;
+    const replay::EstimatorDetection e =
+        replay::run_estimator(with_hover_accel(synthetic_loss(lost, t_fault)), v, pwm, replay::DetectorConfig{});
+    ASSERT_TRUE(e.detected) << "rotor " << lost + 1;
+    EXPECT_EQ(e.rotor, lost);
+    EXPECT_EQ(e.report.detected, 1u << lost);
+    EXPECT_GE(e.time_s, t_fault);
+    EXPECT_LE(e.time_s, t_fault + 0.1);
+  }
+  const replay::EstimatorDetection none =
+      replay::run_estimator(with_hover_accel(synthetic_loss(0, 1e9)), v, pwm, replay::DetectorConfig{});
+  EXPECT_FALSE(none.detected);
+  EXPECT_LE(none.report.theta.maxCoeff(), 0.03);
+}
+
 TEST(RotorLossReplay, NotAirborneMeansNoDetection) {
   // Outputs at idle (below the weight): the detector stays inactive whatever the gyro does.
   replay::ReplayData d = synthetic_loss(2, 12.0);
