@@ -255,8 +255,7 @@ class ReducedAttitude {
   // for a counter-clockwise rotor, whose spin vector points along -z_B).
   [[nodiscard]] Scalar rotor_momentum_z() const noexcept {
     Scalar h = Scalar(0);
-    for (int k = 0; k < 3; ++k) {
-      const int s = remaining_[k];
+    for (const int s : remaining_) {
       const Scalar spin = mixer_(3, s) > Scalar(0) ? Scalar(1) : Scalar(-1);
       h -= rotor_inertia_ * spin * std::sqrt(applied_sq_(s));
     }
