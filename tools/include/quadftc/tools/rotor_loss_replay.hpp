@@ -353,11 +353,12 @@ inline EstimatorDetection run_estimator(const ReplayData& data, const VehiclePar
     const std::uint8_t mask = estimator.report().detected;
     if (mask != 0u) {
       d.detected = true;
-      for (int r = 0; r < 4; ++r)
+      for (int r = 0; r < 4; ++r) {
         if (((mask >> r) & 1u) != 0u) {
           d.rotor = r;
           break;
         }
+      }
       d.time_s = s.time_s;
       d.report = estimator.report();
       return d;

@@ -225,13 +225,13 @@ class Log {
       case BaseType::uint64: return static_cast<double>(read_u64(p));
       case BaseType::f32: {
         const std::uint32_t bits = read_u32(p);
-        float v;
+        float v = 0.0F;
         std::memcpy(&v, &bits, sizeof v);
         return static_cast<double>(v);
       }
       case BaseType::f64: {
         const std::uint64_t bits = read_u64(p);
-        double v;
+        double v = 0.0;
         std::memcpy(&v, &bits, sizeof v);
         return v;
       }
