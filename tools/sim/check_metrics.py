@@ -97,7 +97,9 @@ def main():
     close("rms_tilt_deg", rms, m["rms_tilt_deg"], tol)
     close("max_abs_yaw_drift_deg", drift, m["max_abs_yaw_drift_deg"], 10 * tol)
     close("recovery_time_s", recovery, m["recovery_time_s"], 1.5e-3)
-    close("saturated_fraction", sat / len(rows), m["saturated_fraction"], 1e-9)
+    # The loop's metric is a ratio of two step counts computed in the loop's scalar: a float
+    # quotient is exact to about 6e-8 relative, a double one to about 1e-16.
+    close("saturated_fraction", sat / len(rows), m["saturated_fraction"], 1e-6 if m.get("scalar") == "float" else 1e-9)
     last = rows[-1]
     for key in ("theta_rho_hat", "theta_kappa_hat"):
         for s in range(4):
