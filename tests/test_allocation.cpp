@@ -29,6 +29,14 @@ constexpr std::array<AxisPriority, 3> kPriorities{AxisPriority::roll_pitch_thrus
                                                   AxisPriority::roll_pitch_yaw_thrust,
                                                   AxisPriority::thrust_roll_pitch_yaw};
 
+// The thrust-over-yaw expectations in this file are those with yaw traded for thrust
+// (AllocatorParams::trade_yaw_for_thrust); the default (off) is flown by the closed-loop tests.
+template <typename Scalar>
+AllocatorParams<Scalar> traded(AllocatorParams<Scalar> p) {
+  p.trade_yaw_for_thrust = true;
+  return p;
+}
+
 template <typename Scalar>
 class AllocationTest : public ::testing::Test {
  protected:
@@ -50,8 +58,12 @@ class AllocationTest : public ::testing::Test {
   static Mat4<Scalar> unit_plus() {
     return quadftc::mixer_matrix<Scalar, 4>(quadftc::plus_frame<Scalar>(Scalar(1)), Scalar(1), Scalar(0.5));
   }
+  // Yaw traded for thrust on (AllocatorParams::trade_yaw_for_thrust): the expectations of
+  // the thrust-over-yaw cases below are the traded ones.
   static quadftc::Allocator<Scalar> unit_allocator(AxisPriority p) {
-    return quadftc::Allocator<Scalar>(AllocatorParams<Scalar>{Scalar(0), Scalar(10), p});
+    AllocatorParams<Scalar> params{Scalar(0), Scalar(10), p};
+    params.trade_yaw_for_thrust = true;
+    return quadftc::Allocator<Scalar>(params);
   }
 };
 TYPED_TEST_SUITE(AllocationTest, quadftc::test::Scalars, quadftc::test::ScalarNames);
@@ -175,7 +187,7 @@ TYPED_TEST(AllocationTest, AdmissibleFaultsStayAboveDocumentedPivotAndDeterminan
 TYPED_TEST(AllocationTest, FeasibleDemandIsAllocatedExactlyByEveryPriority) {
   using S = TypeParam;
   for (const AxisPriority p : kPriorities) {
-    const quadftc::Allocator<S> alloc(AllocatorParams<S>{S(0), S(kHi), p});
+    const quadftc::Allocator<S> alloc(traded(AllocatorParams<S>{S(0), S(kHi), p}));
     for (int frame = 0; frame < 2; ++frame) {
       for (int trial = 0; trial < 200; ++trial) {
         const Mat4<S> b = this->random_faulted(frame);
@@ -297,7 +309,7 @@ TYPED_TEST(AllocationTest, FaultedSaturationKeepsDemandDirectionsAndActiveLimits
   const S hi = S(kHi);
   const S speed_tol = per_type<S>(1e-4, 1e-10) * hi;
   for (const AxisPriority p : kPriorities) {
-    const quadftc::Allocator<S> alloc(AllocatorParams<S>{S(0), hi, p});
+    const quadftc::Allocator<S> alloc(traded(AllocatorParams<S>{S(0), hi, p}));
     for (int frame = 0; frame < 2; ++frame) {
       for (int trial = 0; trial < 300; ++trial) {
         const Mat4<S> b = this->random_faulted(frame);
@@ -358,7 +370,7 @@ TYPED_TEST(AllocationTest, RotorLossFallbackGivesUpYawAndHoldsThrustRollPitch) {
   // Hand solution with rotors 2-4 only: Omega = (0, 20, 5, 30) gives U = 55, tau_phi = 10,
   // tau_theta = -5 (rear rotor), tau_psi = 0.5 (20 - 5 + 30) = 22.5.
   const Vec4<S> w(S(55), S(10), S(-5), S(0));
-  const auto alloc = quadftc::Allocator<S>(AllocatorParams<S>{S(0), S(100), AxisPriority::roll_pitch_thrust_yaw});
+  const auto alloc = quadftc::Allocator<S>(traded(AllocatorParams<S>{S(0), S(100), AxisPriority::roll_pitch_thrust_yaw}));
   const auto a = alloc.allocate(b, w);
   EXPECT_TRUE(has(a.status, Status::allocation_singular));
   EXPECT_TRUE(has(a.status, Status::yaw_reduced));
@@ -380,7 +392,7 @@ TYPED_TEST(AllocationTest, RotorLossFallbackGivesUpYawAndHoldsThrustRollPitch) {
 TYPED_TEST(AllocationTest, SingularAndNonFiniteEffectivenessGiveFiniteInRangeCommands) {
   using S = TypeParam;
   const S hi = S(kHi);
-  const quadftc::Allocator<S> alloc(AllocatorParams<S>{S(1e6), hi, AxisPriority::roll_pitch_thrust_yaw});
+  const quadftc::Allocator<S> alloc(traded(AllocatorParams<S>{S(1e6), hi, AxisPriority::roll_pitch_thrust_yaw}));
   const S nan = std::numeric_limits<S>::quiet_NaN();
   const S inf = std::numeric_limits<S>::infinity();
   std::array<Mat4<S>, 7> cases;
@@ -417,7 +429,7 @@ TYPED_TEST(AllocationTest, AnyDemandGivesFiniteInRangeCommand) {
   const std::array<S, 9> specials{nan, inf, -inf, big, -big, S(1e30), S(-1e30), S(0), S(-1)};
   std::uniform_int_distribution<int> pick(0, 12);
   for (const AxisPriority p : kPriorities) {
-    const quadftc::Allocator<S> alloc(AllocatorParams<S>{lo, hi, p});
+    const quadftc::Allocator<S> alloc(traded(AllocatorParams<S>{lo, hi, p}));
     for (int trial = 0; trial < 400; ++trial) {
       const Mat4<S> b = this->random_faulted(trial % 2);
       Vec4<S> w;
@@ -442,7 +454,7 @@ TYPED_TEST(AllocationTest, HugeFiniteDemandGivesSameCommandAsModeratelyInfeasibl
   const S hi = S(kHi);
   const S tol = per_type<S>(1e-4, 1e-10) * hi;
   for (const AxisPriority p : kPriorities) {
-    const quadftc::Allocator<S> alloc(AllocatorParams<S>{S(0), hi, p});
+    const quadftc::Allocator<S> alloc(traded(AllocatorParams<S>{S(0), hi, p}));
     for (int trial = 0; trial < 50; ++trial) {
       const Mat4<S> b = this->random_faulted(trial % 2);
       // Every component far outside its reach, so both demands are infeasible on every axis.

@@ -36,8 +36,12 @@ class YawTradeTest : public ::testing::Test {
   static Mat4<Scalar> unit_faulted() {
     return quadftc::faulted_effectiveness<Scalar, 4>(unit_mixer(), rotor1(Scalar(0.5)), rotor1(Scalar(0.5)));
   }
+  // Yaw traded for thrust on (AllocatorParams::trade_yaw_for_thrust): the expectations of
+  // the thrust-over-yaw cases below are the traded ones.
   static quadftc::Allocator<Scalar> unit_allocator(AxisPriority p) {
-    return quadftc::Allocator<Scalar>(AllocatorParams<Scalar>{Scalar(0), Scalar(10), p});
+    AllocatorParams<Scalar> params{Scalar(0), Scalar(10), p};
+    params.trade_yaw_for_thrust = true;
+    return quadftc::Allocator<Scalar>(params);
   }
   /// Both entry points: B given, and the fault factors with M^-1 (rank-one solve).
   static std::array<quadftc::Allocation<Scalar>, 2> both(AxisPriority p, const Vec4<Scalar>& w) {
@@ -120,7 +124,9 @@ TYPED_TEST(YawTradeTest, PaperTestbedHoversWithRotorOneAtSevenTenths) {
   ASSERT_LT(ceiling, weight);
   const Vec4<S> hover(weight, S(0), S(0), S(0));
   const S force_tol = per_type<S>(1e-4, 1e-10) * weight;
-  const quadftc::Allocator<S> keep(quadftc::allocator_params(v, AxisPriority::roll_pitch_thrust_yaw));
+  AllocatorParams<S> keep_params = quadftc::allocator_params(v, AxisPriority::roll_pitch_thrust_yaw);
+  keep_params.trade_yaw_for_thrust = true;
+  const quadftc::Allocator<S> keep(keep_params);
   for (const auto& a : {keep.allocate(b, hover), keep.allocate(b, inv, k, k, hover)}) {
     const Vec4<S> achieved = b * a.omega_sq;
     EXPECT_NEAR(achieved(0), weight, force_tol);  // thrust kept

@@ -34,6 +34,7 @@ Flight fly(const Controller& controller, quadftc::AxisPriority priority, double 
   sim::SimConfig<double> config = sim::default_config<double>(scenario, 1u);
   config.altitude_loop = true;
   config.priority = priority;
+  config.trade_yaw_for_thrust = true;
   sim::ClosedLoop<double, Controller> loop(config, controller);
   Flight f{0.0, 0.0, 0.0, 0.0, 0.0, true};
   long after = 0;

@@ -343,6 +343,11 @@ struct AllocatorParams {
   Scalar omega_sq_min;    ///< lowest squared rotor speed, >= 0 (e.g. idle speed squared)
   Scalar omega_sq_max;    ///< highest squared rotor speed, > omega_sq_min
   AxisPriority priority;  ///< what gives way first; default roll_pitch_thrust_yaw
+  /// Thrust-over-yaw priorities only: when the collective does not fit at zero yaw torque,
+  /// trade yaw torque for thrust (docs/allocation.md "Yaw traded for thrust"). Off by
+  /// default: with it on, recovery from a tumble past the gyro's range gets worse
+  /// (test_adversarial; docs/allocation.md).
+  bool trade_yaw_for_thrust = false;
 };
 
 /// Fields of AllocatorParams, as bits of what validate() returns.
@@ -719,6 +724,11 @@ class Allocator {
         return rpy + detail::best_shift(rpy, inv_t, lo, hi) * split.thrust_dir;
       }
       case AxisPriority::thrust_roll_pitch_yaw: {
+        if (!params_.trade_yaw_for_thrust) {
+          const Vec4<Scalar> t = thrust + detail::best_shift(thrust, inv_t, lo, hi) * split.thrust_dir;
+          const Scalar g = detail::max_gain(t, split.roll_pitch, Vec4<Scalar>::Zero().eval(), lo, hi);
+          return zero_yaw_fit(t + g * split.roll_pitch, split);
+        }
         const Vec4<Scalar> t = hold_thrust(thrust, split);
         // Roll/pitch at zero yaw when the thrust fits there; else yaw is already traded for
         // thrust, and roll/pitch may use it too.
@@ -729,9 +739,20 @@ class Allocator {
       case AxisPriority::roll_pitch_thrust_yaw:
       default: {
         const Scalar g = detail::max_gain(thrust, split.roll_pitch, inv_t, lo, hi);
-        return closest_yaw(hold_thrust(thrust + g * split.roll_pitch, split), split);
+        const Vec4<Scalar> rp = thrust + g * split.roll_pitch;
+        if (!params_.trade_yaw_for_thrust) {
+          return zero_yaw_fit(rp + detail::best_shift(rp, inv_t, lo, hi) * split.thrust_dir, split);
+        }
+        return closest_yaw(hold_thrust(rp, split), split);
       }
     }
+  }
+
+  /// p (collective fitted at zero yaw torque) plus the largest fraction of the yaw demand
+  /// that keeps every rotor in range.
+  [[nodiscard]] Vec4<Scalar> zero_yaw_fit(const Vec4<Scalar>& p, const detail::AxisSplit<Scalar>& split) const noexcept {
+    return p + detail::max_gain(p, split.yaw, Vec4<Scalar>::Zero().eval(), params_.omega_sq_min, params_.omega_sq_max) *
+                   split.yaw;
   }
 
   /// Thrust over yaw: the collective of `base` (no yaw in it) moved into the range. First

@@ -52,6 +52,7 @@ struct SimConfig {
   ImuParams<Scalar> imu{};
   MadgwickParams<Scalar> filter{};
   AxisPriority priority = AxisPriority::roll_pitch_thrust_yaw;
+  bool trade_yaw_for_thrust = false;   ///< AllocatorParams::trade_yaw_for_thrust
   std::uint64_t seed = 1u;
   Scalar control_dt_s = Scalar(1e-3);  ///< 1 ms: the paper's control period
   int substeps = 4;                    ///< plant RK4 steps per control period
@@ -62,6 +63,14 @@ struct SimConfig {
   ModelMismatch<Scalar> mismatch{};    ///< how the plant differs from the model (default: not at all)
   MetricsParams<Scalar> metrics{};     ///< thresholds and windows of the metrics
 };
+
+/// The allocator's limits and priority of a configuration.
+template <typename Scalar>
+[[nodiscard]] inline AllocatorParams<Scalar> sim_allocator_params(const SimConfig<Scalar>& c) noexcept {
+  AllocatorParams<Scalar> p = allocator_params<Scalar>(c.vehicle, c.priority);
+  p.trade_yaw_for_thrust = c.trade_yaw_for_thrust;
+  return p;
+}
 
 /// The paper's testbed ("+" frame, Table 1), MPU-9250 IMU, 1 kHz, 4 RK4 substeps.
 /// Filter gain by Madgwick's rule beta = sqrt(3/4) x (gyro error per axis), with the gyro
@@ -141,7 +150,7 @@ class ClosedLoop {
       : config_(config),
         plant_(sim_plant_params<Scalar>(config), config.scenario.faults),
         imu_(scaled_imu_noise<Scalar>(config.imu, config.mismatch.imu_noise_scale), config.seed),
-        loop_(controller, allocator_params<Scalar>(config.vehicle, config.priority),
+        loop_(controller, sim_allocator_params<Scalar>(config),
               RotorOutput<Scalar>(presets::paper_pwm<Scalar>(), config.vehicle), config.filter,
               config.imu.gyro_range_rad_s),
         metrics_(config.scenario.fault_time_s, config.metrics),
