@@ -57,7 +57,7 @@ TYPED_TEST_SUITE(RankOneTest, quadftc::test::Scalars, quadftc::test::ScalarNames
 /// M^-1 e4 and the denominator 1 + q^T c, in double, from Eigen's own inverse.
 template <typename Scalar>
 double reference_denominator(const Mat4<Scalar>& m, const Vec4<Scalar>& alpha, const Vec4<Scalar>& beta) {
-  const Eigen::Matrix4d md = m.template cast<double>();
+  const Eigen::Matrix4d md = m.template cast<double>().eval();
   const Eigen::Vector4d c = md.inverse().col(3);
   double d = 1.0;
   for (int s = 0; s < 4; ++s) d += md(3, s) * (double(beta(s)) - double(alpha(s))) / double(alpha(s)) * c(s);
@@ -67,7 +67,7 @@ double reference_denominator(const Mat4<Scalar>& m, const Vec4<Scalar>& alpha, c
 /// Relative condition of B against the row scales (for the tolerance of random M).
 template <typename Scalar>
 double scaled_condition(const Mat4<Scalar>& b) {
-  const Eigen::Matrix4d bd = b.template cast<double>();
+  const Eigen::Matrix4d bd = b.template cast<double>().eval();
   const Eigen::Vector4d d = bd.cwiseAbs().rowwise().sum().cwiseInverse();
   const Eigen::Matrix4d a = d.asDiagonal() * bd;
   return a.norm() * a.inverse().norm();

@@ -134,8 +134,8 @@ TYPED_TEST(DshotTest, DmaBufferDuties) {
       const std::uint32_t want = bits[c][k] == '1' ? 135u : 68u;
       EXPECT_EQ(b.duty[k * 4 + c], want) << "channel " << c << " bit " << k;
     }
-    EXPECT_EQ(b.duty[16 * 4 + c], 0u);  // reset slots: line low
-    EXPECT_EQ(b.duty[17 * 4 + c], 0u);
+    EXPECT_EQ(b.duty[std::size_t{16} * 4 + c], 0u);  // reset slots: line low
+    EXPECT_EQ(b.duty[std::size_t{17} * 4 + c], 0u);
   }
   EXPECT_EQ(b.duty.size(), 72u);
 }

@@ -11,7 +11,6 @@
 #include <cmath>
 #include <complex>
 #include <cstdio>
-#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <string>
@@ -168,13 +167,7 @@ TYPED_TEST(FaultEstimatorTest, RecoversFaultsAndNuisancesFromExcitation) {
   const S mass_true = S(1.2) * this->vehicle.mass_kg;
   const Vec3<S> bias(S(0.004), S(-0.003), S(0.0005));
   typename TestFixture::Flight f{mass_true, eta, bias, S(1), S(0.15)};
-  this->fly(est, f, S(20), [&](S t, const auto&, const Vec4<S>&, const Vec4<S>&) {
-    const auto& q = est.report();
-    if (std::getenv("FE_DEBUG") && static_cast<int>(t * S(1000)) % 500 == 0)
-      std::printf("t %.3f th %.4f %.4f %.4f %.4f c %.4f b %.4f nis %.3g\n", double(t), double(q.theta(0)),
-                  double(q.theta(1)), double(q.theta(2)), double(q.theta(3)), double(q.thrust_scale),
-                  double(q.torque_bias_nm(0)), double(est.innovation_squared()));
-  });
+  this->fly(est, f, S(20), [](S, const auto&, const Vec4<S>&, const Vec4<S>&) {});
   const auto& r = est.report();
   std::printf("theta %.4f %.4f %.4f %.4f, c %.4f, b %.5f %.5f %.5f\n", static_cast<double>(r.theta(0)),
               static_cast<double>(r.theta(1)), static_cast<double>(r.theta(2)), static_cast<double>(r.theta(3)),
@@ -206,9 +199,6 @@ TYPED_TEST(FaultEstimatorTest, StepFaultDetectedOnTheRightRotor) {
         if (s != rotor && t > S(0.2)) max_healthy = std::max(max_healthy, r.theta(s));
       }
       if (t < onset && r.detected != 0u) early_detection = true;
-      if (std::getenv("FE_DEBUG") && rotor == 0 && (static_cast<int>(t * S(1000)) % 100 == 0 || t < S(0.005)))
-        std::printf("t %.3f th %.4f %.4f %.4f %.4f c %.4f conf %.3f\n", double(t), double(r.theta(0)), double(r.theta(1)),
-                    double(r.theta(2)), double(r.theta(3)), double(r.thrust_scale), double(r.confidence(0)));
       if (t >= onset && std::abs(r.theta(rotor) - S(0.2)) <= S(0.03) && !(within < S(1e9))) within = t - onset;
     });
     const auto& r = est.report();

@@ -47,7 +47,8 @@ TYPED_TEST(PresetX450Test, PwmMapInvertsTheSourceMapOnItsRunningRange) {
   using S = TypeParam;
   const auto v = quadftc::presets::rflysim_x450<S>();
   const quadftc::RotorOutput<S> out(quadftc::presets::rflysim_x450_pwm<S>(), v);
-  for (double pwm = 1050.0; pwm <= 2000.0; pwm += 50.0) {
+  for (int step = 0; step <= 19; ++step) {
+    const double pwm = 1050.0 + 50.0 * step;
     const double omega = source_speed_rad_s(pwm + 1e-9);
     EXPECT_NEAR(static_cast<double>(out.pulse_width_us(static_cast<S>(omega))), pwm, tol<S>(1e-3, 1e-8));
     EXPECT_NEAR(static_cast<double>(out.speed_from_pulse_width(static_cast<S>(pwm))), omega,

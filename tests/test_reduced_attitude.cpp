@@ -33,9 +33,9 @@ Airframe x450() { return {2.0843, 9.8, 1.6575e-5, 1.4232e-7, 1.287e-4, 0.225, {0
 
 struct Equilibrium {
   Eigen::Vector4d sq;  // squared rotor speeds
-  double r;            // spin rate about n [rad/s]
+  double r = 0.0;      // spin rate about n [rad/s]
   Eigen::Vector3d n;   // primary axis, body
-  bool ok;
+  bool ok = false;
 };
 
 // Quad X in PX4 order (1 front-right CCW, 2 rear-left CCW, 3 front-left CW, 4 rear-right CW).
@@ -308,7 +308,8 @@ TEST(ReducedAttitude, ThrustToWeightNeededOnThreeRotors) {
                        4.75e-11 * 3600.0 / (4.0 * 3.14159265358979323846 * 3.14159265358979323846), 0.0, 0.115,
                        {1.04e-3, 9.75e-4, 1.60e-3}};
   double best = 1e9;
-  for (double tilt_deg = 5.0; tilt_deg <= 40.0; tilt_deg += 5.0) {
+  for (int step = 1; step <= 8; ++step) {
+    const double tilt_deg = 5.0 * step;
     const Equilibrium p = solve_equilibrium(paper, 0, tilt_deg * 3.14159265358979323846 / 180.0, 60.0);
     if (p.ok) best = std::min(best, 4.0 * paper.rho * p.sq.maxCoeff() / (paper.m * paper.g));
   }

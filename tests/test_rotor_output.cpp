@@ -238,7 +238,7 @@ TYPED_TEST(RotorOutputTest, MinimumCommandIsTheLowerLimit) {
   EXPECT_EQ(o.status(), Status::ok);
   const auto c = o.template minimum_command<4>();
   const double pulse = 9.857e-4 * 1000.0 + 4.584;  // eq. (35) [us]
-  const auto ticks = static_cast<std::uint32_t>(pulse * 108.0 + 0.5);
+  const auto ticks = static_cast<std::uint32_t>(std::lround(pulse * 108.0));
   for (int s = 0; s < 4; ++s) {
     EXPECT_EQ(c.speed(s), S(1000));
     EXPECT_NEAR(static_cast<double>(c.pulse_width_us(s)), pulse, 1e-5);

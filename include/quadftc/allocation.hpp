@@ -237,8 +237,8 @@ template <typename Scalar>
 struct RankOnePieces {
   Vec4<Scalar> inv_alpha;  ///< 1 / alpha_s
   Vec4<Scalar> q;          ///< M2_s (beta_s - alpha_s) / alpha_s
-  Scalar inv_denom;        ///< 1 / (1 + q^T c)
-  bool regular;            ///< M regular, every alpha_s and |1 + q^T c| above the threshold;
+  Scalar inv_denom = Scalar(0);  ///< 1 / (1 + q^T c)
+  bool regular = false;            ///< M regular, every alpha_s and |1 + q^T c| above the threshold;
                            ///< the other members are meaningful only when true
 };
 
@@ -342,7 +342,7 @@ template <typename Scalar>
 struct AllocatorParams {
   Scalar omega_sq_min;    ///< lowest squared rotor speed, >= 0 (e.g. idle speed squared)
   Scalar omega_sq_max;    ///< highest squared rotor speed, > omega_sq_min
-  AxisPriority priority;  ///< what gives way first; default roll_pitch_thrust_yaw
+  AxisPriority priority = AxisPriority::roll_pitch_thrust_yaw;  ///< what gives way first
   /// Thrust-over-yaw priorities only: when the collective does not fit at zero yaw torque,
   /// trade yaw torque for thrust (docs/allocation.md "Yaw traded for thrust"). Off by
   /// default: with it on, recovery from a tumble past the gyro's range gets worse
@@ -582,12 +582,12 @@ class Allocator {
   }
 
   /// The LU path of the rank-one allocate, out of line.
-  QUADFTC_COLD Allocation<Scalar> allocate_lu(const Mat4<Scalar>& b, const Vec4<Scalar>& w) const noexcept {
+  [[nodiscard]] QUADFTC_COLD Allocation<Scalar> allocate_lu(const Mat4<Scalar>& b, const Vec4<Scalar>& w) const noexcept {
     return allocate(b, w);
   }
 
   /// Singular or non-finite B: the fallback directions of the sanitised B, out of line.
-  QUADFTC_COLD Allocation<Scalar> allocate_singular(const Mat4<Scalar>& b, const Vec4<Scalar>& demand,
+  [[nodiscard]] QUADFTC_COLD Allocation<Scalar> allocate_singular(const Mat4<Scalar>& b, const Vec4<Scalar>& demand,
                                                     Status status) const noexcept {
     const Mat4<Scalar> sanitized_b = detail::sanitized(b);
     const auto none = [](const Vec4<Scalar>&) { return Vec4<Scalar>::Zero().eval(); };
@@ -764,7 +764,7 @@ class Allocator {
     const Scalar lo = params_.omega_sq_min;
     const Scalar hi = params_.omega_sq_max;
     const Scalar k = detail::best_shift(base, split.inv_thrust, lo, hi);
-    const Vec4<Scalar> shifted = base + k * split.thrust_dir;
+    Vec4<Scalar> shifted = base + k * split.thrust_dir;
     if (k == Scalar(0)) return shifted;
     const Vec4<Scalar> back = -k * split.thrust_dir;
     return shifted + detail::max_gain(shifted, back, split.inv_yaw, lo, hi) * back;

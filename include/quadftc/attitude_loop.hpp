@@ -206,7 +206,7 @@ class AttitudeLoop {
   }
 
   // Invalid configuration: every rotor at its minimum, nothing else computed.
-  QUADFTC_COLD StepResult<Scalar> refused(const Quat<Scalar>& attitude, Status config) const noexcept {
+  [[nodiscard]] QUADFTC_COLD StepResult<Scalar> refused(const Quat<Scalar>& attitude, Status config) const noexcept {
     StepResult<Scalar> r;
     const RotorCommands<Scalar, 4> cmd = output_.template minimum_command<4>();
     r.omega_sq = cmd.speed.cwiseProduct(cmd.speed);
