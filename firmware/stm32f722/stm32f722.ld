@@ -38,13 +38,14 @@ SECTIONS
     KEEP(*(.vectors))
   } > FLASH
 
-  /* quadftc code that must not take ITCM space: constructors (run once), the singular-
+  /* quadftc code that must not take ITCM space: constructors and validate() (run once), the singular-
    * allocation fallback and functions the compiler marked cold (the gyro-clip handling of
    * AttitudeLoop, QUADFTC_COLD). Listed before .itcm_text, so these are taken here first. */
   .text_cold :
   {
     *(.text._ZN7quadftc*C[12]E* .text._ZNK7quadftc*C[12]E*)
     *(.text.*fallback_directions*)
+    *(.text._ZNK7quadftc*8validateEv*)
     *(.text.unlikely .text.unlikely.*)
   } > FLASH
 
@@ -57,7 +58,8 @@ SECTIONS
     *(.text._ZN7quadftc14FaultEstimator* .text._ZNK7quadftc14FaultEstimator*)
     *(.text._ZN5Eigen8internal29general_matrix_vector_product*)
     *(.text._ZNK7quadftc9AllocatorIfE3fit* .text._ZNK7quadftc9AllocatorIfE18allocate_saturated*)
-    *(.text._ZNK7quadftc9AllocatorIfE11closest_yaw*)
+    *(.text._ZNK7quadftc9AllocatorIfE11closest_yaw* .text._ZNK7quadftc9AllocatorIfE11hold_thrust*)
+    *(.text._ZNK7quadftc9AllocatorIfE12zero_yaw_fit*)
   } > FLASH
 
   /* The control path; listed before .text so these sections are taken here first. */
