@@ -6,6 +6,7 @@
 // not be read or lacks the topics, 2 bad command line.
 
 #include <cstdio>
+#include <exception>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -15,7 +16,9 @@
 #include "quadftc/tools/rotor_loss_replay.hpp"
 #include "quadftc/tools/ulog.hpp"
 
-int main(int argc, char** argv) {
+namespace {
+
+int run(int argc, char** argv) {
   namespace replay = quadftc::tools::replay;
   CLI::App app{"quadftc-replay: offline rotor-loss detection on a PX4 ULog (.ulg)"};
   std::string path;
@@ -97,4 +100,18 @@ int main(int argc, char** argv) {
     std::printf("FaultEstimator: no rotor detected\n");
   }
   return 0;
+}
+
+}  // namespace
+
+// Nothing may escape main: CLI11 and nlohmann-json report with exceptions.
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "quadftc-replay: %s\n", e.what());
+  } catch (...) {
+    std::fprintf(stderr, "quadftc-replay: unknown error\n");
+  }
+  return 1;
 }
