@@ -232,7 +232,7 @@ TYPED_TEST(ArmingTest, CrashTiltDisarmsAfterItsTime) {
   o = this->run(90);
   EXPECT_EQ(o.state, ArmState::armed);
   this->in.tilt_cos = S(1);
-  o = this->m.update(this->in);
+  static_cast<void>(this->m.update(this->in));
   this->in.tilt_cos = std::cos(S(1.22173));
   o = this->run(90);
   EXPECT_EQ(o.state, ArmState::armed);
@@ -337,9 +337,9 @@ TYPED_TEST(ArmingTest, LandFromRampStartsAtTheRampScale) {
   using S = TypeParam;
   this->finish_hold();
   static_cast<void>(this->request_arm());
-  ArmingOutput<S> o = this->run(400);  // scale 0.4
+  static_cast<void>(this->run(400));  // scale 0.4
   this->in.failsafe = FailsafeAction::land;
-  o = this->m.update(this->in);
+  ArmingOutput<S> o = this->m.update(this->in);
   EXPECT_EQ(o.state, ArmState::landing);
   EXPECT_NEAR(o.collective_scale, S(0.4), quadftc::test::per_type<S>(1e-4, 1e-12));
   o = this->run(600);  // 0.4 - 0.6 / 3 = 0.2

@@ -350,6 +350,7 @@ class IndiAttitude {
 
   [[nodiscard]] static Scalar square(Scalar x) noexcept { return x * x; }
 
+  // cppcheck-suppress constParameter ; Eigen is not on cppcheck's path: theta(s) = ... writes
   [[nodiscard]] Status project(Vec4S& theta, const Vec4S& step) const noexcept {
     Status st = Status::ok;
     for (int s = 0; s < 4; ++s) {

@@ -83,6 +83,7 @@ struct RotorFault {
  private:
   [[nodiscard]] Scalar knot_value(Scalar t, bool thrust) const noexcept {
     const int n = knot_count < kMaxFaultKnots ? knot_count : kMaxFaultKnots;
+    // cppcheck-suppress knownConditionTrueFalse ; knot_count is set by the caller, not always 0
     if (n <= 0 || !(t >= start_s) || !(t >= knots[0].t_s)) return Scalar(1);
     const auto value = [thrust](const FaultKnot<Scalar>& k) { return thrust ? k.alpha : k.beta; };
     for (int i = 1; i < n; ++i) {

@@ -66,6 +66,7 @@ struct SetpointSchedule {
     const int n = knot_count < kMaxSetpointKnots ? knot_count : kMaxSetpointKnots;
     SetpointKnot<Scalar> out{};
     out.t_s = t;
+    // cppcheck-suppress knownConditionTrueFalse ; knot_count is set by the caller, not always 0
     if (n <= 0 || !(t >= knots[0].t_s)) return out;
     for (int i = 1; i < n; ++i) {
       const SetpointKnot<Scalar>& b = knots[static_cast<std::size_t>(i)];

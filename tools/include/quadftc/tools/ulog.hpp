@@ -303,7 +303,7 @@ class Log {
         if (n == 0) return fail(at, "zero array length in '" + type + "'");
         field.count = n;
         field.is_array = true;
-        type = type.substr(0, bracket);
+        type.resize(bracket);
       }
       field.type_name = type;
       if (!base_type_from_name(type, field.type)) {
