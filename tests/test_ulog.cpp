@@ -41,7 +41,7 @@ class Writer {
     for (int i = 0; i < 8; ++i) b.push_back(static_cast<std::uint8_t>((v >> (8 * i)) & 0xFFu));
   }
   static void f32(std::vector<std::uint8_t>& b, float v) {
-    std::uint32_t bits;
+    std::uint32_t bits = 0;
     std::memcpy(&bits, &v, 4);
     u32(b, bits);
   }

@@ -5,6 +5,7 @@
 // and raises bad_params on every step.
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <limits>
@@ -83,7 +84,7 @@ class ValidationTest : public ::testing::Test {
   static q::RotorOutput<S> output() { return q::RotorOutput<S>(q::presets::paper_pwm<S>(), vehicle()); }
 
   // Ticks of the 1000 rpm minimum by eq. (35) and the 108 MHz timer, computed here.
-  static std::uint32_t min_ticks() { return static_cast<std::uint32_t>((9.857e-4 * 1000.0 + 4.584) * 108.0 + 0.5); }
+  static std::uint32_t min_ticks() { return static_cast<std::uint32_t>(std::lround((9.857e-4 * 1000.0 + 4.584) * 108.0)); }
 
   static q::ImuSample<S> tilted_imu() {
     q::ImuSample<S> imu;

@@ -14,12 +14,22 @@ int main(int argc, char** argv) {
   using quadftc::sim::SpinningFlight;
   int csv_rotor = -1;
   double noise = 1.0;
+  const auto usage = [] {
+    std::fprintf(stderr, "usage: rotor_loss_study [--csv ROTOR(1-4)] [--noise SCALE>=0]\n");
+    return 2;
+  };
   for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--csv") == 0 && i + 1 < argc) csv_rotor = std::atoi(argv[++i]) - 1;
-    else if (std::strcmp(argv[i], "--noise") == 0 && i + 1 < argc) noise = std::atof(argv[++i]);
-    else {
-      std::fprintf(stderr, "usage: rotor_loss_study [--csv ROTOR(1-4)] [--noise SCALE]\n");
-      return 2;
+    const bool has_value = i + 1 < argc;
+    char* end = nullptr;
+    if (std::strcmp(argv[i], "--csv") == 0 && has_value) {
+      const long rotor = std::strtol(argv[++i], &end, 10);
+      if (*end != '\0' || rotor < 1 || rotor > 4) return usage();
+      csv_rotor = static_cast<int>(rotor) - 1;
+    } else if (std::strcmp(argv[i], "--noise") == 0 && has_value) {
+      noise = std::strtod(argv[++i], &end);
+      if (*end != '\0' || !(noise >= 0.0) || !std::isfinite(noise)) return usage();
+    } else {
+      return usage();
     }
   }
   const double rad2deg = 180.0 / 3.14159265358979323846;

@@ -31,6 +31,7 @@
 #include <nlohmann/json.hpp>
 
 #include "controller_registry.hpp"
+#include "guarded_main.hpp"
 #include "quadftc/sim/closed_loop.hpp"
 
 namespace {
@@ -182,10 +183,11 @@ Record fly(const Case& c, const Law& law, bool estimates, const std::string& ser
   std::array<bool, 4> faulted{};
   for (int s = 0; s < 4; ++s) faulted[static_cast<std::size_t>(s)] = std::isfinite(sched.rotor[static_cast<std::size_t>(s)].start_s);
   std::FILE* csv = series_path.empty() ? nullptr : std::fopen(series_path.c_str(), "w");
-  if (csv != nullptr)
+  if (csv != nullptr) {
     std::fprintf(csv, "t_s,alpha1,alpha2,alpha3,alpha4,beta1,beta2,beta3,beta4,theta_rho_hat1,theta_rho_hat2,"
                       "theta_rho_hat3,theta_rho_hat4,theta_kappa_hat1,theta_kappa_hat2,theta_kappa_hat3,"
                       "theta_kappa_hat4,detected,tilt_deg,pos_z_m\n");
+  }
   Record rec;
   EstimateAdapter adapter;
   std::uint8_t prev = 0u;
@@ -356,11 +358,11 @@ std::vector<Case> make_grid(const std::string& grid, const std::vector<std::stri
         }
       }
       // Attitude-only (the paper's mode): altitude lost is reported.
-      for (int rotor = 1; rotor <= 4; ++rotor)
+      for (int rotor = 1; rotor <= (full ? 4 : 1); ++rotor) {
         for (double s : {0.9, 0.8, 0.7}) {
-          if (!full && !(rotor == 1)) continue;
           single(rotor, s, "equal", "step", "hover", seed, false);
         }
+      }
       for (const MismatchCase& mc : mismatch_cases()) {
         for (bool with_fault : {false, true}) {
           if (!full && with_fault) continue;
@@ -434,9 +436,8 @@ nlohmann::ordered_json to_json(const Case& c, const Record& r, std::size_t index
   return j;
 }
 
-}  // namespace
 
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   CLI::App app{"quadftc-campaign: fly a grid of rotor-fault cases with every controller; writes DIR/campaign.json"};
   std::string grid = "quick";
   std::string out_dir;
@@ -476,7 +477,7 @@ int main(int argc, char** argv) {
       std::string series_name;
       if (series && cases[i].series) {
         series_name = "series/run_" + std::to_string(i) + ".csv";
-        series_path = out_dir + "/" + series_name;
+        series_path = (std::filesystem::path(out_dir) / series_name).string();
       }
       records[i] = scalar == "double" ? run_case<double>(cases[i], series_path) : run_case<float>(cases[i], series_path);
       records[i].series_file = series_name;
@@ -522,4 +523,10 @@ int main(int argc, char** argv) {
   std::printf("%s%zu runs (%s grid, %u threads) in %.1f s -> %s\n", tty ? "\n" : "", cases.size(), grid.c_str(),
               n_threads, elapsed, path.c_str());
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return quadftc::cli::guarded_main("quadftc-campaign", [&] { return run(argc, argv); });
 }

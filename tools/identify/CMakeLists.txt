@@ -1,5 +1,6 @@
 # quadftc-identify: thrust-stand identification of rho, kappa and the PWM map (docs/identification.md).
 add_executable(quadftc-identify main.cpp)
+target_include_directories(quadftc-identify PRIVATE ${PROJECT_SOURCE_DIR}/tools/common)
 target_link_libraries(quadftc-identify PRIVATE quadftc::tools CLI11::CLI11 nlohmann_json::nlohmann_json)
 quadftc_strict_warnings(quadftc-identify)
 

@@ -18,6 +18,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "guarded_main.hpp"
 #include "quadftc/tools/identification.hpp"
 
 namespace {
@@ -175,12 +176,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "quadftc-identify: %s\n", e.what());
-  } catch (...) {
-    std::fprintf(stderr, "quadftc-identify: unknown error\n");
-  }
-  return 1;
+  return quadftc::cli::guarded_main("quadftc-identify", [&] { return run(argc, argv); });
 }

@@ -2,6 +2,7 @@
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 add_executable(quadftc-replay main.cpp)
+target_include_directories(quadftc-replay PRIVATE ${PROJECT_SOURCE_DIR}/tools/common)
 target_link_libraries(quadftc-replay PRIVATE quadftc::tools CLI11::CLI11 nlohmann_json::nlohmann_json)
 quadftc_strict_warnings(quadftc-replay)
 

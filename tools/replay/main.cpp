@@ -12,6 +12,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "guarded_main.hpp"
 #include "quadftc/presets.hpp"
 #include "quadftc/tools/rotor_loss_replay.hpp"
 #include "quadftc/tools/ulog.hpp"
@@ -104,14 +105,6 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-// Nothing may escape main: CLI11 and nlohmann-json report with exceptions.
 int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "quadftc-replay: %s\n", e.what());
-  } catch (...) {
-    std::fprintf(stderr, "quadftc-replay: unknown error\n");
-  }
-  return 1;
+  return quadftc::cli::guarded_main("quadftc-replay", [&] { return run(argc, argv); });
 }

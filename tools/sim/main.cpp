@@ -32,6 +32,7 @@
 #include <nlohmann/json.hpp>
 
 #include "controller_registry.hpp"
+#include "guarded_main.hpp"
 #include "quadftc/sim/closed_loop.hpp"
 #include "scenario_file.hpp"
 
@@ -413,9 +414,11 @@ int dispatch(const Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  Options o;
-  const int parsed = parse(argc, argv, o);
-  if (parsed == 2) return 0;
-  if (parsed != 0) return 2;
-  return o.scalar == "double" ? dispatch<double>(o) : dispatch<float>(o);
+  return quadftc::cli::guarded_main("quadftc-sim", [&] {
+    Options o;
+    const int parsed = parse(argc, argv, o);
+    if (parsed == 2) return 0;
+    if (parsed != 0) return 2;
+    return o.scalar == "double" ? dispatch<double>(o) : dispatch<float>(o);
+  });
 }

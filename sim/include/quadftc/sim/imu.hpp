@@ -33,14 +33,14 @@ namespace quadftc::sim {
 /// Sensor errors and the local magnetic field.
 template <typename Scalar>
 struct ImuParams {
-  Scalar gyro_noise_density;   ///< [rad/s/sqrt(Hz)]
-  Scalar accel_noise_density;  ///< [m/s^2/sqrt(Hz)]
-  Scalar mag_noise_std;        ///< per sample [uT]
-  Vec3<Scalar> gyro_bias;      ///< [rad/s]
-  Vec3<Scalar> accel_bias;     ///< [m/s^2]
-  Vec3<Scalar> mag_bias;       ///< [uT]
-  Vec3<Scalar> mag_field_ned;  ///< earth field in NED [uT]
-  Scalar gyro_range_rad_s;     ///< full scale: readings clip at +-this [rad/s]; 0: no clipping
+  Scalar gyro_noise_density{};   ///< [rad/s/sqrt(Hz)]
+  Scalar accel_noise_density{};  ///< [m/s^2/sqrt(Hz)]
+  Scalar mag_noise_std{};        ///< per sample [uT]
+  Vec3<Scalar> gyro_bias = Vec3<Scalar>::Zero();      ///< [rad/s]
+  Vec3<Scalar> accel_bias = Vec3<Scalar>::Zero();     ///< [m/s^2]
+  Vec3<Scalar> mag_bias = Vec3<Scalar>::Zero();       ///< [uT]
+  Vec3<Scalar> mag_field_ned = Vec3<Scalar>::Zero();  ///< earth field in NED [uT]
+  Scalar gyro_range_rad_s{};     ///< full scale: readings clip at +-this [rad/s]; 0: no clipping
 };
 
 /// A sample of the three sensors.

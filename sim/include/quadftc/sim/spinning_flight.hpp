@@ -39,22 +39,22 @@ namespace quadftc::sim {
 /// Everything one spinning-flight run needs.
 template <typename Scalar>
 struct SpinningFlightConfig {
-  VehicleParams<Scalar> vehicle;
-  PwmParams<Scalar> pwm;
-  Mat4<Scalar> mixer;
-  Scalar rotor_inertia_kgm2;
-  Scalar motor_time_constant_s;
-  ImuParams<Scalar> imu;
+  VehicleParams<Scalar> vehicle{};
+  PwmParams<Scalar> pwm{};
+  Mat4<Scalar> mixer = Mat4<Scalar>::Zero();
+  Scalar rotor_inertia_kgm2{};
+  Scalar motor_time_constant_s{};
+  ImuParams<Scalar> imu{};
   Scalar imu_noise_scale = Scalar(1);     ///< multiplies the IMU noise densities
   FaultSchedule<Scalar, 4> faults{};
-  Scalar fault_time_s;                     ///< for the metrics
-  Scalar duration_s;
-  Scalar altitude_m;                       ///< initial and commanded height above ground
+  Scalar fault_time_s{};                     ///< for the metrics
+  Scalar duration_s{};
+  Scalar altitude_m{};                       ///< initial and commanded height above ground
   Scalar control_dt_s = Scalar(1e-3);
   int substeps = 4;
   std::uint64_t seed = 1;
-  ReducedAttitudeGains<Scalar> reduced;
-  BacksteppingGains<Scalar> normal;
+  ReducedAttitudeGains<Scalar> reduced{};
+  BacksteppingGains<Scalar> normal{};
   Scalar kp_xy = Scalar(0.8);              ///< horizontal position gain [1/s^2]
   Scalar kd_xy = Scalar(1.2);              ///< horizontal velocity gain [1/s]
   Scalar a_xy_max = Scalar(2);             ///< horizontal acceleration bound [m/s^2]
@@ -98,15 +98,15 @@ template <typename Scalar>
 /// Per-step record (what the plots show).
 template <typename Scalar>
 struct SpinningRecord {
-  Scalar t_s;
+  Scalar t_s{};
   Vec3<Scalar> position_m;
   Vec3<Scalar> velocity_mps;
   Vec3<Scalar> body_rate_rad_s;
   Vec3<Scalar> thrust_axis_world;  ///< R n_bar (reduced) or R (0, 0, -1) (normal), true attitude
   Vec3<Scalar> desired_axis_world;  ///< d_W
   Vec4<Scalar> rotor_speed;
-  Scalar axis_error_rad;
-  bool reduced_active;
+  Scalar axis_error_rad{};
+  bool reduced_active{};
 };
 
 /// Summary of a run.
