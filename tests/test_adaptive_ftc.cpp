@@ -12,6 +12,8 @@
 #include <random>
 
 #include "quadftc/allocation.hpp"
+#include "quadftc/attitude_loop.hpp"
+#include "quadftc/fault_estimator.hpp"
 #include "quadftc/mixer.hpp"
 #include "quadftc/presets.hpp"
 #include "quadftc/sim/rigid_body.hpp"
@@ -225,6 +227,51 @@ TYPED_TEST(AdaptiveFtcTest, SaturatedRotorsFreezeByDefault) {
   EXPECT_FALSE(quadftc::has(st2, Status::adaptation_frozen));
   EXPECT_GT(learning.theta_rho_hat().minCoeff(), S(0));
   EXPECT_EQ(learning.theta_rho_hat()(1), frozen.theta_rho_hat()(1));
+}
+
+// Estimation::none (PaperAdaptiveFtc) is the same gradient law without the estimator: the
+// same estimates and B_hat bit for bit along a random sequence (saturated rotors included),
+// none of the estimator's members or state, and the composite method refused.
+TYPED_TEST(AdaptiveFtcTest, WithoutTheEstimatorTheGradientLawIsUnchanged) {
+  using S = TypeParam;
+  using Paper = quadftc::PaperAdaptiveFtc<S>;
+  static_assert(quadftc::detail::has_fault_estimator<AdaptiveFtc<S>>::value, "default carries the estimator");
+  static_assert(!quadftc::detail::has_fault_estimator<Paper>::value, "Estimation::none has no fault_report()");
+  EXPECT_GE(sizeof(AdaptiveFtc<S>) + alignof(S), sizeof(Paper) + sizeof(quadftc::FaultEstimator<S>));
+
+  BacksteppingOptions<S> o;
+  o.mode = ControlMode::altitude_attitude;
+  AdaptiveOptions<S> ao;
+  ao.method = quadftc::AdaptationMethod::gradient;
+  const AdaptationGains<S> a = this->gains(S(2e-3), S(0.5), S(0), S(0.9));
+  AdaptiveFtc<S> with(this->vehicle, quadftc::presets::tuned_gains<S>(), a, this->M, o, ao);
+  Paper without(this->vehicle, quadftc::presets::tuned_gains<S>(), a, this->M, o, ao);
+  ASSERT_EQ(with.status(), Status::ok);
+  ASSERT_EQ(without.status(), Status::ok);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int moved = 0;
+  for (int k = 0; k < 500; ++k) {
+    const Vec4<S> z(S(u(this->rng)), S(0.05 * u(this->rng)), S(0.05 * u(this->rng)), S(0.3 * u(this->rng)));
+    const Vec4<S> om = Vec4<S>::Constant(S(1.4e8)) + S(3e7) * Vec4<S>(S(u(this->rng)), S(u(this->rng)),
+                                                                      S(u(this->rng)), S(u(this->rng)));
+    const auto saturated = static_cast<std::uint8_t>(k % 7 == 0 ? (k / 7) % 16 : 0);
+    const Status s1 = with.adapt(this->output(z, this->g2_at(S(0.95))), this->applied(om, saturated), S(1e-3));
+    const Status s2 = without.adapt(this->output(z, this->g2_at(S(0.95))), this->applied(om, saturated), S(1e-3));
+    ASSERT_EQ(s1, s2) << "step " << k;
+    ASSERT_EQ(with.theta_rho_hat(), without.theta_rho_hat()) << "step " << k;
+    ASSERT_EQ(with.theta_kappa_hat(), without.theta_kappa_hat()) << "step " << k;
+    ASSERT_EQ(with.effectiveness(), without.effectiveness()) << "step " << k;
+    moved += with.theta_rho_hat() != Vec4<S>::Zero() ? 1 : 0;
+  }
+  EXPECT_GT(moved, 100);  // the sequence exercised the law, not only its lower bound
+
+  ao.method = quadftc::AdaptationMethod::composite;
+  const Paper composite(this->vehicle, quadftc::presets::tuned_gains<S>(), a, this->M, o, ao);
+  EXPECT_EQ(composite.status(), Status::bad_params);
+  EXPECT_EQ(ao.validate(false), quadftc::AdaptiveOptionsField::method);
+  EXPECT_EQ(ao.validate(true), quadftc::AdaptiveOptionsField::none);
+  EXPECT_EQ(composite.theta_rho_hat(), Vec4<S>::Zero());
+  EXPECT_EQ(AdaptiveFtc<S>(this->vehicle, quadftc::presets::tuned_gains<S>(), a, this->M, o, ao).status(), Status::ok);
 }
 
 TYPED_TEST(AdaptiveFtcTest, BadInputAndParameters) {

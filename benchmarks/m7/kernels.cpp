@@ -65,8 +65,9 @@ const Mat4<float> mixer = quadftc::plus_mixer<float>(vehicle);
 quadftc::Madgwick<float> filter_imu;
 quadftc::Madgwick<float> filter_marg;
 quadftc::NominalBackstepping<float> nominal(vehicle, quadftc::presets::tuned_gains<float>(), mixer);
-quadftc::AdaptiveFtc<float> adaptive(vehicle, quadftc::presets::tuned_gains<float>(),
-                                     quadftc::presets::tuned_adaptation<float>(), mixer);
+// The adaptation kernel is the paper's gradient update: no fault estimator in its state.
+quadftc::PaperAdaptiveFtc<float> adaptive(vehicle, quadftc::presets::tuned_gains<float>(),
+                                          quadftc::presets::tuned_adaptation<float>(), mixer);
 const quadftc::Allocator<float> allocator(quadftc::allocator_params<float>(vehicle));
 const quadftc::MixerInverse<float> mixer_inverse(mixer);
 
@@ -75,12 +76,6 @@ const quadftc::MixerInverse<float> mixer_inverse(mixer);
 quadftc::AdaptiveOptions<float> composite_options() noexcept {
   quadftc::AdaptiveOptions<float> o{};
   o.method = quadftc::AdaptationMethod::composite;
-  return o;
-}
-quadftc::AdaptiveOptions<float> paper_options() noexcept {
-  quadftc::AdaptiveOptions<float> o{};
-  o.method = quadftc::AdaptationMethod::gradient;
-  o.run_estimator = false;
   return o;
 }
 using FullStep = quadftc::AttitudeLoop<float, quadftc::AdaptiveFtc<float>>;
@@ -94,10 +89,11 @@ FullStep full(quadftc::AdaptiveFtc<float>(vehicle, quadftc::presets::tuned_gains
 // The paper's pipeline (Sec. 4-5): 9-axis Madgwick, adaptive backstepping with the
 // gradient law of eqs. (29)-(30), allocation, eq. (35) output; no gyro range (the paper has
 // no clip handling) and no fault estimator.
-FullStep paper(quadftc::AdaptiveFtc<float>(vehicle, quadftc::presets::tuned_gains<float>(),
-                                           quadftc::presets::tuned_adaptation<float>(), mixer, {}, paper_options()),
-               quadftc::allocator_params<float>(vehicle),
-               quadftc::RotorOutput<float>(quadftc::presets::paper_pwm<float>(), vehicle));
+using PaperStep = quadftc::AttitudeLoop<float, quadftc::PaperAdaptiveFtc<float>>;
+PaperStep paper(quadftc::PaperAdaptiveFtc<float>(vehicle, quadftc::presets::tuned_gains<float>(),
+                                                 quadftc::presets::tuned_adaptation<float>(), mixer),
+                quadftc::allocator_params<float>(vehicle),
+                quadftc::RotorOutput<float>(quadftc::presets::paper_pwm<float>(), vehicle));
 
 const quadftc::RotorOutput<float> rotor_output(quadftc::presets::paper_pwm<float>(), vehicle);
 

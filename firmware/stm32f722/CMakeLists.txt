@@ -7,17 +7,28 @@
 #   quadftc_stm32f722_dshot300    DShot300 by timer DMA
 #   quadftc_stm32f722_dshot600    DShot600 by timer DMA
 #   quadftc_stm32f722             the Multishot image under the historical name
+#   quadftc_stm32f722_paper       Multishot, the paper's pipeline without the FaultEstimator
+#                                 (quadftc::Estimation::none; the fault fields stay healthy)
 # Flash the .bin at 0x08000000 or the .elf by address (README.md: OpenOCD, st-flash,
 # STM32CubeProgrammer).
 
-# Everything that does not depend on the protocol, compiled once.
+# Everything that depends neither on the protocol nor on the controller, compiled once.
 add_library(quadftc_stm32f722_common OBJECT
-  startup.cpp board.cpp peripherals.cpp mpu9250.cpp flight_control.cpp log_line.cpp)
+  startup.cpp board.cpp peripherals.cpp mpu9250.cpp log_line.cpp)
 target_link_libraries(quadftc_stm32f722_common PUBLIC quadftc::quadftc)
 quadftc_strict_warnings(quadftc_stm32f722_common)
+# The control step: with the FaultEstimator (every protocol image) and without it.
+add_library(quadftc_stm32f722_control OBJECT flight_control.cpp)
+target_link_libraries(quadftc_stm32f722_control PUBLIC quadftc::quadftc)
+quadftc_strict_warnings(quadftc_stm32f722_control)
+add_library(quadftc_stm32f722_control_paper OBJECT flight_control.cpp)
+target_compile_definitions(quadftc_stm32f722_control_paper PRIVATE FW_FAULT_ESTIMATOR=0)
+target_link_libraries(quadftc_stm32f722_control_paper PUBLIC quadftc::quadftc)
+quadftc_strict_warnings(quadftc_stm32f722_control_paper)
 
-function(quadftc_stm32f722_image name protocol)
-  add_executable(${name} main.cpp esc_output.cpp $<TARGET_OBJECTS:quadftc_stm32f722_common>)
+function(quadftc_stm32f722_image name protocol control)
+  add_executable(${name} main.cpp esc_output.cpp $<TARGET_OBJECTS:quadftc_stm32f722_common>
+    $<TARGET_OBJECTS:${control}>)
   target_compile_definitions(${name} PRIVATE FW_ESC_PROTOCOL=${protocol})
   set_target_properties(${name} PROPERTIES SUFFIX ".elf"
     LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/stm32f722.ld)
@@ -33,14 +44,15 @@ function(quadftc_stm32f722_image name protocol)
 endfunction()
 
 foreach(protocol pwm oneshot125 multishot dshot300 dshot600)
-  quadftc_stm32f722_image(quadftc_stm32f722_${protocol} ${protocol})
+  quadftc_stm32f722_image(quadftc_stm32f722_${protocol} ${protocol} quadftc_stm32f722_control)
 endforeach()
-quadftc_stm32f722_image(quadftc_stm32f722 multishot)
+quadftc_stm32f722_image(quadftc_stm32f722 multishot quadftc_stm32f722_control)
+quadftc_stm32f722_image(quadftc_stm32f722_paper multishot quadftc_stm32f722_control_paper)
 
 # Builds every image at once: cmake --build --preset m7 --target quadftc_stm32f722_all
 add_custom_target(quadftc_stm32f722_all DEPENDS
   quadftc_stm32f722_pwm quadftc_stm32f722_oneshot125 quadftc_stm32f722_multishot
-  quadftc_stm32f722_dshot300 quadftc_stm32f722_dshot600 quadftc_stm32f722)
+  quadftc_stm32f722_dshot300 quadftc_stm32f722_dshot600 quadftc_stm32f722 quadftc_stm32f722_paper)
 
 # The one-call variant of the control step (loop.step(), whole-step timing) must keep
 # compiling too.

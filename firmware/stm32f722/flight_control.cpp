@@ -40,9 +40,17 @@ const quadftc::VehicleParams<float> vehicle = quadftc::presets::paper_testbed<fl
 
 // The whole controller state lives in DTCM (.bss, built by the static constructors before
 // firmware_main), never on the heap.
-using Loop = quadftc::AttitudeLoop<float, quadftc::AdaptiveFtc<float>>;
-Loop loop(quadftc::AdaptiveFtc<float>(vehicle, quadftc::presets::tuned_gains<float>(),
-                                      quadftc::presets::tuned_adaptation<float>(), quadftc::plus_mixer<float>(vehicle)),
+// FW_FAULT_ESTIMATOR=0 builds the paper's pipeline alone (quadftc::Estimation::none): no
+// FaultEstimator state or code, and the fault fields of Output stay at the healthy report.
+#if defined(FW_FAULT_ESTIMATOR) && FW_FAULT_ESTIMATOR == 0
+constexpr quadftc::Estimation estimation = quadftc::Estimation::none;
+#else
+constexpr quadftc::Estimation estimation = quadftc::Estimation::fault_estimator;
+#endif
+using Controller = quadftc::AdaptiveFtc<float, estimation>;
+using Loop = quadftc::AttitudeLoop<float, Controller>;
+Loop loop(Controller(vehicle, quadftc::presets::tuned_gains<float>(), quadftc::presets::tuned_adaptation<float>(),
+                     quadftc::plus_mixer<float>(vehicle)),
           quadftc::allocator_params<float>(vehicle),
           quadftc::RotorOutput<float>(quadftc::presets::paper_pwm<float>(), vehicle), {}, gyro_range_rad_s);
 

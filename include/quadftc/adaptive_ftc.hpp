@@ -81,11 +81,9 @@ struct AdaptiveOptions {
   SaturationPolicy saturation = SaturationPolicy::prediction_only;
   /// Composite: rate of the slowest prediction-error mode at hover [1/s] (docs/theory.md §11.6).
   Scalar prediction_rate_per_s = Scalar(20);
-  /// The estimator fed by observe() (FaultReport; composite: the prediction error).
+  /// The estimator fed by observe() (FaultReport; composite: the prediction error). Unused by
+  /// an AdaptiveFtc built with Estimation::none.
   FaultEstimatorParams<Scalar> estimator{};
-  /// false: observe() does nothing and the FaultReport stays healthy, so the paper's
-  /// gradient pipeline pays no estimator cost (the composite method needs it: refused then).
-  bool run_estimator = true;
   /// Longest accepted adaptation step [s]; a longer, non-positive or non-finite step: no
   /// update, bad_dt.
   Scalar max_dt_s = Scalar(0.1);
@@ -93,7 +91,9 @@ struct AdaptiveOptions {
   /// saturation and method one of their enumerators, max_dt_s finite and > 0,
   /// prediction_rate_per_s finite and >= 0, estimator valid (FaultEstimatorParams::validate()
   /// names which of its fields are wrong; the FaultEstimator built from them refuses too).
-  [[nodiscard]] constexpr AdaptiveOptionsField validate() const noexcept {
+  /// with_estimator = false (an AdaptiveFtc built with Estimation::none): the estimator's
+  /// parameters are not used and not checked, and method must be gradient.
+  [[nodiscard]] constexpr AdaptiveOptionsField validate(bool with_estimator = true) const noexcept {
     AdaptiveOptionsField e = AdaptiveOptionsField::none;
     e |= detail::flag_unless(saturation == SaturationPolicy::freeze_saturated ||
                                  saturation == SaturationPolicy::keep_learning ||
@@ -103,8 +103,11 @@ struct AdaptiveOptions {
                              AdaptiveOptionsField::method);
     e |= detail::flag_unless(detail::is_positive(max_dt_s), AdaptiveOptionsField::max_dt_s);
     e |= detail::flag_unless(detail::is_non_negative(prediction_rate_per_s), AdaptiveOptionsField::prediction_rate_per_s);
-    e |= detail::flag_unless(run_estimator || method == AdaptationMethod::gradient, AdaptiveOptionsField::method);
-    e |= detail::flag_unless(is_valid(estimator.validate()), AdaptiveOptionsField::estimator);
+    if (with_estimator) {
+      e |= detail::flag_unless(is_valid(estimator.validate()), AdaptiveOptionsField::estimator);
+    } else {
+      e |= detail::flag_unless(method == AdaptationMethod::gradient, AdaptiveOptionsField::method);
+    }
     return e;
   }
 };
@@ -120,23 +123,46 @@ struct AdaptiveOptions {
   }
 }
 
+/// Whether an AdaptiveFtc carries the FaultEstimator (fault_estimator.hpp), decided at
+/// compile time so that a build without it pays neither its state nor its code
+/// (docs/design.md §6.1).
+/// fault_estimator: observe(), fault_report() and the composite method exist; AttitudeLoop
+///   feeds the estimator and copies its FaultReport into every StepResult.
+/// none: the paper's pipeline, eqs. (28)-(34) only; those members do not exist (so
+///   AttitudeLoop's has_fault_estimator trait is false) and the composite method is refused
+///   (bad_params), since it needs the estimator's prediction error.
+enum class Estimation : std::uint8_t { none, fault_estimator };
+
+namespace detail {
+/// Stands in for the FaultEstimator of an AdaptiveFtc built with Estimation::none.
+struct NoFaultEstimator {
+  template <typename... Args>
+  explicit NoFaultEstimator(const Args&... /*unused*/) noexcept {}
+  static void reset() noexcept {}
+};
+}  // namespace detail
+
 /// Adaptive fault-tolerant controller (eqs. 28-34). Models the Controller concept
 /// (controller.hpp) with estimates: compute() is the law, effectiveness() is B_hat, adapt()
 /// the update, theta_rho_hat() / theta_kappa_hat() / theta_max() the estimates.
+/// @tparam E whether the FaultEstimator is part of the controller (Estimation above).
 ///
 /// Invariants: theta_rho_hat and theta_kappa_hat lie in [theta_min, theta_max] with
 /// 0 <= theta_min <= theta_max < 1 (both 0 when the configuration was refused);
 /// effectiveness() equals faulted_effectiveness(M, 1 - theta_rho_hat, 1 - theta_kappa_hat)
 /// at all times (recomputed only when an estimate changes).
-template <typename Scalar>
+template <typename Scalar, Estimation E = Estimation::fault_estimator>
 class AdaptiveFtc {
+  static constexpr bool kEstimator = E == Estimation::fault_estimator;
+  using EstimatorType = std::conditional_t<kEstimator, FaultEstimator<Scalar>, detail::NoFaultEstimator>;
+
  public:
   using Vec = Vec4<Scalar>;
 
   /// @param mixer healthy effectiveness M (mixer.hpp), finite.
   /// @param adaptation AdaptationGains::validate(): sigma >= 0 (0 disables that estimate),
   ///        0 <= theta_min <= theta_max < 1.
-  /// @param options AdaptiveOptions::validate().
+  /// @param options AdaptiveOptions::validate(); method composite needs E = fault_estimator.
   /// Invalid configuration (any of these, or the law's) is refused: the estimates stay at
   /// 0 (B_hat = M, or zero for a non-finite M), compute() returns the refused output and
   /// status() reports bad_params (docs/design.md §10).
@@ -144,12 +170,22 @@ class AdaptiveFtc {
               const AdaptationGains<Scalar>& adaptation, const Mat4<Scalar>& mixer,
               const BacksteppingOptions<Scalar>& law_options = {},
               const AdaptiveOptions<Scalar>& options = {}) noexcept
-      : law_(vehicle, gains, law_options), mixer_(mixer), options_(options), estimator_(vehicle, mixer, options.estimator) {
+      : law_(vehicle, gains, law_options),
+        mixer_(mixer),
+        estimator_(vehicle, mixer, options.estimator),
+        max_dt_s_(options.max_dt_s),
+        method_(options.method),
+        saturation_(options.saturation) {
     const bool mixer_ok = detail::mixer_valid(mixer);
     if (!mixer_ok) mixer_.setZero();
-    if (!mixer_ok || !is_valid(adaptation.validate()) || !is_valid(options.validate()) ||
-        law_.status() != Status::ok || has(estimator_.status(), Status::bad_params)) {
-      options_ = AdaptiveOptions<Scalar>{};
+    bool estimator_ok = true;
+    if constexpr (kEstimator) estimator_ok = !has(estimator_.status(), Status::bad_params);
+    if (!mixer_ok || !is_valid(adaptation.validate()) || !is_valid(options.validate(kEstimator)) ||
+        law_.status() != Status::ok || !estimator_ok) {
+      const AdaptiveOptions<Scalar> defaults{};
+      max_dt_s_ = defaults.max_dt_s;
+      method_ = defaults.method;
+      saturation_ = defaults.saturation;
       status_ = Status::bad_params;
       reset();
       return;
@@ -162,29 +198,44 @@ class AdaptiveFtc {
     theta_min_ = adaptation.theta_min;
     theta_max_ = adaptation.theta_max;
     const Scalar sigma_max = sigma_rho_.maxCoeff();
-    prediction_weight_ = sigma_max > Scalar(0) ? options_.prediction_rate_per_s / (Scalar(2) * sigma_max) : Scalar(0);
+    prediction_weight_ = sigma_max > Scalar(0) ? options.prediction_rate_per_s / (Scalar(2) * sigma_max) : Scalar(0);
     const Scalar sigma_kappa_max = sigma_kappa_.maxCoeff();
     prediction_weight_yaw_ =
-        sigma_kappa_max > Scalar(0) ? options_.prediction_rate_per_s / (Scalar(4) * sigma_kappa_max) : Scalar(0);
+        sigma_kappa_max > Scalar(0) ? options.prediction_rate_per_s / (Scalar(4) * sigma_kappa_max) : Scalar(0);
     reset();
   }
 
   /// One IMU sample for the estimator: gyro, specific force, the squared speeds applied this
   /// step, dt, the allocation's status. Call before adapt() in the same step (AttitudeLoop does).
+  /// Only with Estimation::fault_estimator, as the three members below.
+  template <bool B = kEstimator, std::enable_if_t<B, int> = 0>
   Status observe(const Vec3<Scalar>& gyro_rad_s, const Vec3<Scalar>& specific_force_mps2, const Vec& applied_omega_sq,
                  Scalar dt_s, Status allocation_status = Status::ok) noexcept {
-    if (!options_.run_estimator) return Status::ok;
     return estimator_.update(gyro_rad_s, specific_force_mps2, applied_omega_sq, dt_s, allocation_status);
   }
   /// A gap in the estimator's data (AttitudeLoop: gyro clipped): filters restart at the next sample.
-  void interrupt_estimator() noexcept { estimator_.interrupt(); }
-  [[nodiscard]] const FaultReport<Scalar>& fault_report() const noexcept { return estimator_.report(); }
-  [[nodiscard]] const FaultEstimator<Scalar>& estimator() const noexcept { return estimator_; }
-  [[nodiscard]] bool composite() const noexcept { return options_.method == AdaptationMethod::composite; }
+  template <bool B = kEstimator, std::enable_if_t<B, int> = 0>
+  void interrupt_estimator() noexcept {
+    estimator_.interrupt();
+  }
+  template <bool B = kEstimator, std::enable_if_t<B, int> = 0>
+  [[nodiscard]] const FaultReport<Scalar>& fault_report() const noexcept {
+    return estimator_.report();
+  }
+  template <bool B = kEstimator, std::enable_if_t<B, int> = 0>
+  [[nodiscard]] const FaultEstimator<Scalar>& estimator() const noexcept {
+    return estimator_;
+  }
+  /// The composite method (always false with Estimation::none).
+  [[nodiscard]] bool composite() const noexcept { return kEstimator && method_ == AdaptationMethod::composite; }
   /// Composite with a coupled estimator that has data (observe() called): one fault per rotor,
   /// theta_kappa_hat = theta_rho_hat. Without data the composite law is the paper's.
   [[nodiscard]] bool coupled() const noexcept {
-    return composite() && !estimator_.independent() && estimator_.started();
+    if constexpr (kEstimator) {
+      return composite() && !estimator_.independent() && estimator_.started();
+    } else {
+      return false;
+    }
   }
 
   /// The wrench demand of the nominal law (eqs. 25-26); the fault enters through B_hat.
@@ -194,7 +245,9 @@ class AdaptiveFtc {
                                           const Setpoint<Scalar>& setpoint) noexcept {
     if (status_ != Status::ok) return detail::refused_output<Scalar>();
     LawOutput<Scalar> out = law_.compute(state, setpoint);
-    if (composite() && estimator_.started()) out.wrench.template tail<3>() -= estimator_.report().torque_bias_nm;
+    if constexpr (kEstimator) {
+      if (composite() && estimator_.started()) out.wrench.template tail<3>() -= estimator_.report().torque_bias_nm;
+    }
     return out;
   }
 
@@ -214,7 +267,7 @@ class AdaptiveFtc {
   template <typename AllocationT>
   [[nodiscard]] Status adapt(const LawOutput<Scalar>& out, const AllocationT& allocation, Scalar dt_s) noexcept {
     if (status_ != Status::ok) return Status::bad_params;  // invalid configuration: nothing adapts
-    if (!(dt_s > Scalar(0) && dt_s <= options_.max_dt_s)) return Status::bad_dt;  // NaN fails too
+    if (!(dt_s > Scalar(0) && dt_s <= max_dt_s_)) return Status::bad_dt;  // NaN fails too
     const Vec omega_sq = allocation.omega_sq;
     // z^T g2 M, column by column: thrust/roll/pitch rows for rho, yaw row for kappa.
     const Vec zg = out.z.cwiseProduct(out.g2);
@@ -227,7 +280,7 @@ class AdaptiveFtc {
       track_kappa = track_rho;
     }
     Status st = Status::ok;
-    const bool drop_tracking = options_.saturation != SaturationPolicy::keep_learning;
+    const bool drop_tracking = saturation_ != SaturationPolicy::keep_learning;
     if (drop_tracking && allocation.saturated != 0u) {
       for (int s = 0; s < 4; ++s) {
         if ((static_cast<unsigned>(allocation.saturated) >> static_cast<unsigned>(s)) & 1u) {
@@ -239,31 +292,9 @@ class AdaptiveFtc {
     }
     Vec rate_rho = -sigma_rho_.cwiseProduct(track_rho);
     Vec rate_kappa = -(coupled() ? sigma_rho_ : sigma_kappa_).cwiseProduct(track_kappa);
-    if (composite() && estimator_.ready()) {
-      // Gradient of 1/2 sum_i w_i e_i^2, e = (y_f - h(theta_hat)) / ref (docs/theory.md §11.6).
-      const Vec e = (estimator_.measured_wrench() - estimator_.model_wrench(Vec::Ones() - theta_rho_hat_,
-                                                                               Vec::Ones() - theta_kappa_hat_))
-                        .cwiseQuotient(estimator_.row_reference());
-      const Vec wf = estimator_.filtered_omega_sq();
-      const Scalar c = estimator_.report().thrust_scale;
-      Vec g_rho = Vec::Zero();
-      Vec g_kappa = Vec::Zero();
-      for (int s = 0; s < 4; ++s) {
-        Scalar acc = c * mixer_(0, s) * wf(s) / estimator_.row_reference()(0) * e(0);
-        for (int i = 1; i < 3; ++i) acc += mixer_(i, s) * wf(s) / estimator_.row_reference()(i) * e(i);
-        const Scalar yaw = mixer_(3, s) * wf(s) / estimator_.row_reference()(3) * e(3);
-        g_rho(s) = prediction_weight_ * (coupled() ? acc + yaw : acc);
-        g_kappa(s) = coupled() ? g_rho(s) : prediction_weight_yaw_ * yaw;
-      }
-      rate_rho -= sigma_rho_.cwiseProduct(g_rho);
-      rate_kappa -= (coupled() ? sigma_rho_ : sigma_kappa_).cwiseProduct(g_kappa);
-      if (options_.saturation == SaturationPolicy::freeze_saturated) {
-        for (int s = 0; s < 4; ++s) {
-          if ((static_cast<unsigned>(allocation.saturated) >> static_cast<unsigned>(s)) & 1u) {
-            rate_rho(s) = Scalar(0);
-            rate_kappa(s) = Scalar(0);
-          }
-        }
+    if constexpr (kEstimator) {
+      if (composite() && estimator_.ready()) {
+        add_prediction_gradient(static_cast<unsigned>(allocation.saturated), rate_rho, rate_kappa);
       }
     }
     ProjectionReport report;
@@ -322,6 +353,35 @@ class AdaptiveFtc {
   [[nodiscard]] Scalar theta_max() const noexcept { return theta_max_; }
 
  private:
+  /// Composite: adds the gradient of the estimator's filtered prediction error to the rates.
+  void add_prediction_gradient(unsigned saturated, Vec& rate_rho, Vec& rate_kappa) const noexcept {
+    // Gradient of 1/2 sum_i w_i e_i^2, e = (y_f - h(theta_hat)) / ref (docs/theory.md §11.6).
+    const Vec e = (estimator_.measured_wrench() - estimator_.model_wrench(Vec::Ones() - theta_rho_hat_,
+                                                                             Vec::Ones() - theta_kappa_hat_))
+                      .cwiseQuotient(estimator_.row_reference());
+    const Vec wf = estimator_.filtered_omega_sq();
+    const Scalar c = estimator_.report().thrust_scale;
+    Vec g_rho = Vec::Zero();
+    Vec g_kappa = Vec::Zero();
+    for (int s = 0; s < 4; ++s) {
+      Scalar acc = c * mixer_(0, s) * wf(s) / estimator_.row_reference()(0) * e(0);
+      for (int i = 1; i < 3; ++i) acc += mixer_(i, s) * wf(s) / estimator_.row_reference()(i) * e(i);
+      const Scalar yaw = mixer_(3, s) * wf(s) / estimator_.row_reference()(3) * e(3);
+      g_rho(s) = prediction_weight_ * (coupled() ? acc + yaw : acc);
+      g_kappa(s) = coupled() ? g_rho(s) : prediction_weight_yaw_ * yaw;
+    }
+    rate_rho -= sigma_rho_.cwiseProduct(g_rho);
+    rate_kappa -= (coupled() ? sigma_rho_ : sigma_kappa_).cwiseProduct(g_kappa);
+    if (saturation_ == SaturationPolicy::freeze_saturated) {
+      for (int s = 0; s < 4; ++s) {
+        if ((saturated >> static_cast<unsigned>(s)) & 1u) {
+          rate_rho(s) = Scalar(0);
+          rate_kappa(s) = Scalar(0);
+        }
+      }
+    }
+  }
+
   void update_effectiveness() noexcept {
     b_hat_ = faulted_effectiveness<Scalar, 4>(mixer_, Vec::Ones() - theta_rho_hat_, Vec::Ones() - theta_kappa_hat_);
   }
@@ -335,8 +395,10 @@ class AdaptiveFtc {
   Vec sigma_kappa_ = Vec::Zero();
   Scalar theta_min_{};
   Scalar theta_max_{};
-  AdaptiveOptions<Scalar> options_;
-  FaultEstimator<Scalar> estimator_;
+  EstimatorType estimator_;
+  Scalar max_dt_s_;
+  AdaptationMethod method_;
+  SaturationPolicy saturation_;
   Scalar prediction_weight_ = Scalar(0);
   Scalar prediction_weight_yaw_ = Scalar(0);
   Status status_ = Status::ok;
@@ -344,5 +406,8 @@ class AdaptiveFtc {
 
 using AdaptiveFtcf = AdaptiveFtc<float>;
 using AdaptiveFtcd = AdaptiveFtc<double>;
+/// The paper's pipeline alone: no FaultEstimator, gradient law.
+template <typename Scalar>
+using PaperAdaptiveFtc = AdaptiveFtc<Scalar, Estimation::none>;
 
 }  // namespace quadftc

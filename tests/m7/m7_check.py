@@ -298,7 +298,51 @@ def cmd_firmware(args):
         fail(f"firmware image {binary} missing")
     print(subprocess.run([args.size, "-A", args.elf], stdout=subprocess.PIPE, text=True, check=True).stdout)
     print(subprocess.run([args.size, args.elf], stdout=subprocess.PIPE, text=True, check=True).stdout)
+    # The .bin spans every loaded section from the vector table on: what the image takes in flash.
+    name = os.path.basename(args.elf)
+    flash = os.path.getsize(binary)
+    control, libm = control_code_bytes(args.nm, args.elf, os.path.splitext(args.elf)[0] + ".map")
+    print(f"m7: {name} takes {flash} B of flash; control code {control + libm} B "
+          f"(quadftc, Eigen and flight_control functions and tables {control} B, libm {libm} B)")
+    if args.max_control_flash is not None and control + libm > args.max_control_flash:
+        fail(f"{name}: control code {control + libm} B, above the {args.max_control_flash} B limit")
     return 0
+
+
+def control_code_bytes(nm, elf, map_path):
+    """Bytes of the control code in an image: every defined function or read-only table whose
+    qualified name is in quadftc::, Eigen:: or flight_control:: (the library, its Eigen
+    kernels and the firmware's control step), and the libm members the map file shows linked."""
+    out = subprocess.run([nm, "-S", "-C", "--defined-only", elf], stdout=subprocess.PIPE, text=True,
+                         check=True).stdout
+    control, seen = 0, set()
+    for line in out.splitlines():
+        parts = line.split(" ", 3)
+        if len(parts) != 4 or parts[2] not in "tTwWrR" or (parts[0], parts[3]) in seen:
+            continue
+        seen.add((parts[0], parts[3]))
+        qualified = parts[3].split("(")[0]
+        if any(ns in qualified for ns in ("quadftc::", "Eigen::", "flight_control::")):
+            control += int(parts[1], 16)
+    libm, in_map, pending = 0, False, None
+    entry = re.compile(r"^\s(\.\S+)?\s+0x([0-9a-f]+)\s+0x([0-9a-f]+)\s+(\S+)")
+    with open(map_path, encoding="utf-8", errors="replace") as f:
+        for line in f:
+            if line.startswith("Linker script and memory map"):
+                in_map = True
+            if not in_map:
+                continue
+            alone = re.match(r"^\s(\.\S+)\s*$", line)
+            if alone:
+                pending = alone.group(1)
+                continue
+            m = entry.match(line)
+            if m:
+                section = m.group(1) or pending
+                pending = None
+                if section and section.startswith((".text", ".rodata")) and "libm.a(" in m.group(4):
+                    libm += int(m.group(3), 16)
+    return control, libm
 
 
 def main():
@@ -335,6 +379,9 @@ def main():
     p.add_argument("host")
     p = sub.add_parser("firmware")
     p.add_argument("--size", required=True)
+    p.add_argument("--nm", required=True)
+    p.add_argument("--max-control-flash", type=int, default=None,
+                   help="fail when the control code takes more than this many bytes of flash")
     p.add_argument("elf")
     args = parser.parse_args()
     for attr in ("command", "qemu"):
