@@ -2,9 +2,12 @@
 # The whole test suite, from a clean clone on Debian 12 (docs/architecture.md, "Where the
 # checks live"). Installs what is missing, then runs, stopping at the first broken stage:
 #   1. cmake --workflow --preset ci-gcc     g++ Debug, warnings as errors, every ctest
-#   2. cmake --workflow --preset ci-clang   clang++ Release, warnings as errors, every ctest
-#   3. scripts/m7.sh                        Cortex-M7 images and their checks
-#   4. scripts/sanitize.sh, lint.sh, fuzz.sh
+#   2. scripts/m7.sh                        Cortex-M7 images and their checks
+#   3. scripts/sanitize.sh                  clang++ -O1 ASan + UBSan, warnings as errors, every
+#                                           ctest (the clang build of the suite); valgrind
+#   4. scripts/lint.sh, fuzz.sh
+# The clang++ Release workflow (ci-clang) is not run here: the sanitized clang build compiles
+# the same code with clang's warnings as errors and runs every test (docs/architecture.md).
 # QUADFTC_QUICK=1 runs stage 1 only; QUADFTC_JOBS (default 2) sets build and ctest jobs.
 # The last line is always "quadftc: N passed, M failed", summed from the JUnit files the
 # test presets write (build/<preset>/ctest-junit.xml); a broken stage that ran no failing
@@ -54,13 +57,12 @@ stage "1/4 g++ Debug (workflow ci-gcc)"
 cmake --workflow --preset ci-gcc
 [[ $quick == 1 ]] && exit 0
 
-stage "2/4 clang++ Release (workflow ci-clang)"
-cmake --workflow --preset ci-clang
-
-stage "3/4 Cortex-M7"
+stage "2/4 Cortex-M7"
 bash scripts/m7.sh
 
-stage "4/4 reliability"
+stage "3/4 clang++ with ASan + UBSan (workflow ci-asan), valgrind"
 bash scripts/sanitize.sh
+
+stage "4/4 static analysis and fuzzing"
 bash scripts/lint.sh
 bash scripts/fuzz.sh
