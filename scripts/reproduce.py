@@ -19,8 +19,13 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-CONTROLLERS = ["adaptive", "nominal", "pid"]
 PRESETS = ["tuned", "paper"]
+CONTROLLERS = []  # every controller quadftc-sim has (--list-controllers), filled in main()
+
+
+def controllers(cli):
+    out = subprocess.run([cli, "--list-controllers"], check=True, capture_output=True, text=True).stdout
+    return [line.split()[0] for line in out.splitlines() if line.strip()]
 
 
 def scenarios(cli):
@@ -135,6 +140,7 @@ def main():
     cli = os.path.abspath(a.cli)
     out = os.path.abspath(a.out)
     os.makedirs(os.path.join(out, "figures"), exist_ok=True)
+    CONTROLLERS[:] = controllers(cli)
     modes = ["attitude"] if a.no_altitude else ["attitude", "altitude"]
     jobs = [(cli, out, sc, ctrl, p, mode, a.seed) for sc in scenarios(cli) for ctrl in CONTROLLERS
             for p in PRESETS for mode in modes]

@@ -17,6 +17,10 @@ if(QUADFTC_BUILD_TESTS)
     COMMAND quadftc-sim --scenario exp1 --controller adaptive --preset tuned
             --out ${sim_out}/exp1_adaptive --seed 1 --log-every 1)
   add_test(NAME sim_cli_list COMMAND quadftc-sim --list)
+  # scripts/reproduce.py flies every controller this lists.
+  add_test(NAME sim_cli_list_controllers COMMAND quadftc-sim --list-controllers)
+  set_tests_properties(sim_cli_list_controllers PROPERTIES
+    PASS_REGULAR_EXPRESSION "adaptive .*pid .*indi .*indi-adaptive ")
   add_test(NAME sim_cli_help COMMAND quadftc-sim --help)
   set_tests_properties(sim_cli_help PROPERTIES PASS_REGULAR_EXPRESSION "--scenario-file")
   add_test(NAME sim_cli_bad_scenario COMMAND quadftc-sim --scenario nope --controller adaptive

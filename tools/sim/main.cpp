@@ -98,6 +98,8 @@ int parse(int argc, char** argv, Options& o) {
   app.set_help_flag("-h,--help", "print this help and exit");
   bool list = false;
   app.add_flag("--list", list, "list the named scenarios and exit");
+  bool list_controllers = false;
+  app.add_flag("--list-controllers", list_controllers, "list the controllers (name, description) and exit");
   auto* named = app.add_option("--scenario", o.scenario, "named scenario: " + scenario_names());
   auto* file = app.add_option("--scenario-file", o.scenario_file, "scenario file (JSON, docs/simulation.md)")
                    ->check(CLI::ExistingFile);
@@ -147,6 +149,10 @@ int parse(int argc, char** argv, Options& o) {
   }
   if (list) {
     list_scenarios();
+    return 2;
+  }
+  if (list_controllers) {
+    for (const auto& row : quadftc::cli::controller_table<double>()) std::printf("%s  %s\n", row.name, row.description);
     return 2;
   }
   o.imu_given = imu->count() > 0;
