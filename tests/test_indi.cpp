@@ -258,6 +258,41 @@ TYPED_TEST(IndiTest, RecoversRotorFaultWithoutEstimator) {
   EXPECT_LT(loss.last_tilt_deg(), S(1));
 }
 
+// Adaptive INDI with the library's FaultEstimator (Estimation::fault_estimator): after a
+// 40 % loss of rotor 2 the report finds that rotor (and only it), G's columns follow the
+// estimate, and the attitude is back within 1 deg. Two estimates of G at once are refused.
+TYPED_TEST(IndiTest, WithTheFaultEstimatorGFollowsTheReport) {
+  using S = TypeParam;
+  using Estimated = IndiAttitude<S, quadftc::Estimation::fault_estimator>;
+  static_assert(quadftc::detail::has_fault_estimator<Estimated>::value, "observe() and fault_report()");
+  static_assert(!quadftc::detail::has_fault_estimator<IndiAttitude<S>>::value, "plain INDI has none");
+  const Estimated controller(this->vehicle, quadftc::presets::tuned_indi<S>(), this->M);
+  ASSERT_EQ(controller.status(), Status::ok);
+  auto sc = quadftc::sim::make_scenario<S>(quadftc::sim::ScenarioId::exp1, S(1), S(3));
+  sc.faults = quadftc::sim::FaultSchedule<S, 4>{};
+  sc.faults.rotor[1] = quadftc::sim::step_fault<S>(S(1), S(0.6), S(0.6));
+  quadftc::sim::ClosedLoop<S, Estimated> loop(quadftc::sim::default_config<S>(sc, 3u), controller);
+  loop.run_until(S(3));
+  EXPECT_FALSE(loop.metrics().diverged());
+  EXPECT_TRUE(loop.metrics().recovered());
+  EXPECT_LT(loop.last_tilt_deg(), S(1));
+  const quadftc::FaultReport<S>& r = loop.controller().fault_report();
+  EXPECT_NEAR(r.theta(1), S(0.4), S(0.05));
+  EXPECT_EQ(r.detected, 0b0010u);
+  for (int s : {0, 2, 3}) EXPECT_LT(r.theta(s), S(0.05)) << "rotor " << s + 1;
+  // G = faulted_effectiveness(M, 1 - theta, 1 - theta_drag) of the last report.
+  const Mat4<S>& g = loop.controller().effectiveness();
+  for (int s = 0; s < 4; ++s) {
+    const S theta = std::clamp(r.theta(s), S(0), S(0.9));  // theta_max of indi_no_adaptation
+    const S theta_drag = std::clamp(r.theta_drag(s), S(0), S(0.9));
+    EXPECT_NEAR(g(0, s), this->M(0, s) * (S(1) - theta), per_type<S>(1e-6, 1e-12) * this->M(0, s)) << s;
+    EXPECT_NEAR(g(3, s), this->M(3, s) * (S(1) - theta_drag), per_type<S>(1e-6, 1e-12) * std::abs(this->M(3, s)));
+  }
+  const Estimated both(this->vehicle, quadftc::presets::tuned_indi<S>(), this->M, {}, quadftc::presets::tuned_gains<S>(),
+                       quadftc::presets::tuned_indi_adaptation<S>());
+  EXPECT_TRUE(quadftc::has(both.status(), Status::bad_params));
+}
+
 TYPED_TEST(IndiTest, BadInputGivesFiniteOutputAndStatus) {
   using S = TypeParam;
   const S nan = std::numeric_limits<S>::quiet_NaN();

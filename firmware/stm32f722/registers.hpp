@@ -13,14 +13,17 @@ namespace stm32 {
 
 using Address = std::uintptr_t;
 
+// A memory-mapped register is an integer address made a pointer: that is the point here, so
+// clang-tidy's performance-no-int-to-ptr (which guards ordinary code) is silenced on the two
+// casts.
 /// A memory-mapped 32-bit register.
 [[nodiscard]] inline volatile std::uint32_t& reg(Address address) noexcept {
-  return *reinterpret_cast<volatile std::uint32_t*>(address);
+  return *reinterpret_cast<volatile std::uint32_t*>(address);  // NOLINT(performance-no-int-to-ptr)
 }
 /// The same register accessed as one byte (the SPI data register needs 8-bit access,
 /// otherwise its FIFO packs two frames).
 [[nodiscard]] inline volatile std::uint8_t& reg8(Address address) noexcept {
-  return *reinterpret_cast<volatile std::uint8_t*>(address);
+  return *reinterpret_cast<volatile std::uint8_t*>(address);  // NOLINT(performance-no-int-to-ptr)
 }
 
 constexpr std::uint32_t bit(unsigned n) noexcept { return 1u << n; }
@@ -133,7 +136,7 @@ constexpr unsigned dcr_length_shift = 8;
 namespace dma1 {
 constexpr Address base = 0x40026000u;
 constexpr Address lisr = base + 0x00u, lifcr = base + 0x08u;
-constexpr Address stream_cr(unsigned s) { return base + 0x10u + 0x18u * s; }
+constexpr Address stream_cr(unsigned s) { return base + 0x10u + 0x18u * Address{s}; }
 constexpr Address stream_ndtr(unsigned s) { return stream_cr(s) + 0x04u; }
 constexpr Address stream_par(unsigned s) { return stream_cr(s) + 0x08u; }
 constexpr Address stream_m0ar(unsigned s) { return stream_cr(s) + 0x0Cu; }

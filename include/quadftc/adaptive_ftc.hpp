@@ -123,29 +123,12 @@ struct AdaptiveOptions {
   }
 }
 
-/// Whether an AdaptiveFtc carries the FaultEstimator (fault_estimator.hpp), decided at
-/// compile time so that a build without it pays neither its state nor its code
-/// (docs/design.md §6.1).
-/// fault_estimator: observe(), fault_report() and the composite method exist; AttitudeLoop
-///   feeds the estimator and copies its FaultReport into every StepResult.
-/// none: the paper's pipeline, eqs. (28)-(34) only; those members do not exist (so
-///   AttitudeLoop's has_fault_estimator trait is false) and the composite method is refused
-///   (bad_params), since it needs the estimator's prediction error.
-enum class Estimation : std::uint8_t { none, fault_estimator };
-
-namespace detail {
-/// Stands in for the FaultEstimator of an AdaptiveFtc built with Estimation::none.
-struct NoFaultEstimator {
-  template <typename... Args>
-  explicit NoFaultEstimator(const Args&... /*unused*/) noexcept {}
-  static void reset() noexcept {}
-};
-}  // namespace detail
-
 /// Adaptive fault-tolerant controller (eqs. 28-34). Models the Controller concept
 /// (controller.hpp) with estimates: compute() is the law, effectiveness() is B_hat, adapt()
 /// the update, theta_rho_hat() / theta_kappa_hat() / theta_max() the estimates.
-/// @tparam E whether the FaultEstimator is part of the controller (Estimation above).
+/// @tparam E whether the FaultEstimator is part of the controller (Estimation, controller.hpp);
+///         with Estimation::none the composite method is refused (it needs the estimator's
+///         prediction error) and the gradient law is the paper's pipeline alone.
 ///
 /// Invariants: theta_rho_hat and theta_kappa_hat lie in [theta_min, theta_max] with
 /// 0 <= theta_min <= theta_max < 1 (both 0 when the configuration was refused);

@@ -175,4 +175,21 @@ template <typename T>
   }
 }
 
+/// Whether a law (AdaptiveFtc, IndiAttitude) carries the FaultEstimator (fault_estimator.hpp),
+/// decided at compile time so that a build without it pays neither its state nor its code
+/// (docs/design.md §6.1).
+/// fault_estimator: observe(), interrupt_estimator(), fault_report() and estimator() exist;
+///   AttitudeLoop feeds the estimator and copies its FaultReport into every StepResult.
+/// none: those members do not exist (AttitudeLoop's has_fault_estimator trait is false).
+enum class Estimation : std::uint8_t { none, fault_estimator };
+
+namespace detail {
+/// Stands in for the FaultEstimator of a law built with Estimation::none.
+struct NoFaultEstimator {
+  template <typename... Args>
+  explicit NoFaultEstimator(const Args&... /*unused*/) noexcept {}
+  static void reset() noexcept {}
+};
+}  // namespace detail
+
 }  // namespace quadftc

@@ -29,7 +29,9 @@
 #include <cstddef>
 
 #include "quadftc/backstepping.hpp"
+#include "quadftc/controller.hpp"
 #include "quadftc/detail/law_helpers.hpp"
+#include "quadftc/fault_estimator.hpp"
 #include "quadftc/mixer.hpp"
 #include "quadftc/params.hpp"
 #include "quadftc/presets.hpp"
@@ -78,8 +80,15 @@ struct SecondOrderLowPass {
 /// bad_params), adapt() does nothing and status() reports bad_params (docs/design.md);
 /// theta estimates in [0, theta_max]; filter and actuator states finite; every output
 /// finite.
-template <typename Scalar>
+/// @tparam E Estimation::fault_estimator: the law carries a FaultEstimator (fed by observe(),
+///         as AdaptiveFtc's) and allocates with G = faulted_effectiveness(M, 1 - theta,
+///         1 - theta_drag) from its report once the estimator is ready (adaptive INDI with the
+///         library's estimator, docs/theory.md section 9); the NLMS adaptation must then be off.
+template <typename Scalar, Estimation E = Estimation::none>
 class IndiAttitude {
+  static constexpr bool kEstimator = E == Estimation::fault_estimator;
+  using EstimatorType = std::conditional_t<kEstimator, FaultEstimator<Scalar>, detail::NoFaultEstimator>;
+
  public:
   using Vec4S = Vec4<Scalar>;
 
@@ -88,15 +97,23 @@ class IndiAttitude {
   /// @param options mode, switching and min_r33 of the thrust / error-quaternion part.
   /// @param thrust_gains the backstepping gains whose altitude entries (c1, d1, k1) set U in
   ///        altitude mode; the attitude entries are not used for the torque.
-  /// @param adaptation NLMS rates (0: off, plain INDI), excitation floor, theta_max.
+  /// @param adaptation NLMS rates (0: off, plain INDI), excitation floor, theta_max; with
+  ///        E = fault_estimator both rates must be 0 (one estimate of G, not two).
+  /// @param estimator FaultEstimatorParams::validate() (used with E = fault_estimator only).
   IndiAttitude(const VehicleParams<Scalar>& vehicle, const IndiGains<Scalar>& gains, const Mat4<Scalar>& mixer,
                const BacksteppingOptions<Scalar>& options = {},
                const BacksteppingGains<Scalar>& thrust_gains = presets::tuned_gains<Scalar>(),
-               const IndiAdaptation<Scalar>& adaptation = indi_no_adaptation<Scalar>()) noexcept
-      : law_(vehicle, thrust_gains, options), mixer_(mixer) {
+               const IndiAdaptation<Scalar>& adaptation = indi_no_adaptation<Scalar>(),
+               const FaultEstimatorParams<Scalar>& estimator = {}) noexcept
+      : law_(vehicle, thrust_gains, options), mixer_(mixer), estimator_(vehicle, mixer, estimator) {
     status_ |= law_.status();
+    bool estimator_ok = true;
+    if constexpr (kEstimator) {
+      estimator_ok = !has(estimator_.status(), Status::bad_params) && adaptation.rate_rho == Scalar(0) &&
+                     adaptation.rate_kappa == Scalar(0);
+    }
     refused_ = has(status_, Status::bad_params) || !is_valid(gains.validate()) || !is_valid(adaptation.validate()) ||
-               !all_finite(mixer_);
+               !all_finite(mixer_) || !estimator_ok;
     if (refused_) {
       // Configuration refused, never replaced: zero gains and G, refused output every step.
       status_ |= Status::bad_params;
@@ -234,10 +251,43 @@ class IndiAttitude {
     return Status::ok;
   }
 
+  /// One IMU sample for the estimator (as AdaptiveFtc::observe; AttitudeLoop calls it after
+  /// the allocation, before adapt()); once the estimator is ready, G is rebuilt from its
+  /// report's theta and theta_drag (clamped into [0, theta_max]). Only with E = fault_estimator,
+  /// as the three members below.
+  template <bool B = kEstimator, std::enable_if_t<B, int> = 0>
+  Status observe(const Vec3<Scalar>& gyro_rad_s, const Vec3<Scalar>& specific_force_mps2, const Vec4S& applied_omega_sq,
+                 Scalar dt_s, Status allocation_status = Status::ok) noexcept {
+    if (refused_) return Status::bad_params;
+    const Status st = estimator_.update(gyro_rad_s, specific_force_mps2, applied_omega_sq, dt_s, allocation_status);
+    if (estimator_.ready()) {
+      const FaultReport<Scalar>& r = estimator_.report();
+      theta_rho_ = r.theta.cwiseMax(Scalar(0)).cwiseMin(theta_max_);
+      theta_kappa_ = r.theta_drag.cwiseMax(Scalar(0)).cwiseMin(theta_max_);
+      rebuild_effectiveness();
+    }
+    return st;
+  }
+  /// A gap in the estimator's data (AttitudeLoop: gyro clipped).
+  template <bool B = kEstimator, std::enable_if_t<B, int> = 0>
+  void interrupt_estimator() noexcept {
+    estimator_.interrupt();
+  }
+  template <bool B = kEstimator, std::enable_if_t<B, int> = 0>
+  [[nodiscard]] const FaultReport<Scalar>& fault_report() const noexcept {
+    return estimator_.report();
+  }
+  template <bool B = kEstimator, std::enable_if_t<B, int> = 0>
+  [[nodiscard]] const FaultEstimator<Scalar>& estimator() const noexcept {
+    return estimator_;
+  }
+
   /// Filters restarted at the next sample, rotor model at hover, hysteresis sign forgotten,
-  /// G and theta back to the last externally set values (the mixer at construction).
+  /// G and theta back to the last externally set values (the mixer at construction), the
+  /// estimator (E = fault_estimator) restarted.
   void reset() noexcept {
     law_.reset();
+    estimator_.reset();
     initialised_ = false;
     G_ = base_;
     theta_rho_ = theta_rho_set_;
@@ -367,6 +417,7 @@ class IndiAttitude {
 
   BacksteppingLaw<Scalar> law_;
   Mat4<Scalar> mixer_;
+  EstimatorType estimator_;
   Mat4<Scalar> base_;
   Mat4<Scalar> G_;
   Vec3<Scalar> kp_;

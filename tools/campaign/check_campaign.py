@@ -10,7 +10,7 @@ import sys
 REQUIRED = ["scenario", "controller", "mode", "rotor", "alpha", "beta", "shape", "mismatch", "seed", "finite",
             "recovered", "peak_tilt_deg", "rms_tilt_deg", "recovery_time_s", "altitude_loss_m",
             "est_error_faulted", "max_est_healthy", "detect_time_s", "false_detections"]
-ESTIMATING = {"adaptive", "adaptive-gradient", "indi-adaptive"}  # rows with estimates (controller_registry.hpp)
+ESTIMATING = {"adaptive", "adaptive-gradient", "indi-adaptive", "indi-estimator"}  # rows with estimates (controller_registry.hpp)
 
 
 def fail(msg):

@@ -30,7 +30,8 @@ struct ControllerSettings {
 };
 
 template <typename S>
-using AnyController = std::variant<AdaptiveFtc<S>, NominalBackstepping<S>, PidAttitude<S>, IndiAttitude<S>>;
+using AnyController = std::variant<AdaptiveFtc<S>, NominalBackstepping<S>, PidAttitude<S>, IndiAttitude<S>,
+                                   IndiAttitude<S, Estimation::fault_estimator>>;
 
 template <typename S>
 struct ControllerRow {
@@ -74,12 +75,16 @@ template <typename S>
 AnyController<S> make_indi_adaptive(const ControllerSettings& s) {
   return sim::make_indi<S>(s.altitude, true);
 }
+template <typename S>
+AnyController<S> make_indi_estimator(const ControllerSettings& s) {
+  return sim::make_indi_estimator<S>(s.altitude);
+}
 }  // namespace detail
 
 /// The table (order: the campaign's default order).
 template <typename S>
-[[nodiscard]] inline const std::array<ControllerRow<S>, 6>& controller_table() {
-  static const std::array<ControllerRow<S>, 6> table{{
+[[nodiscard]] inline const std::array<ControllerRow<S>, 7>& controller_table() {
+  static const std::array<ControllerRow<S>, 7> table{{
       {"adaptive", "adaptive FTC, composite law (eqs. 28-34 plus the fault estimator's prediction error)", true,
        &detail::make_composite_adaptive<S>},
       {"adaptive-gradient", "adaptive FTC, the paper's tracking-error gradient law (eqs. 28-34)", true,
@@ -89,6 +94,8 @@ template <typename S>
       {"indi", "INDI, G from the healthy mixer (indi.hpp, presets::tuned_indi)", false, &detail::make_indi<S>},
       {"indi-adaptive", "adaptive INDI, NLMS effectiveness estimate (presets::tuned_indi_adaptation)", true,
        &detail::make_indi_adaptive<S>},
+      {"indi-estimator", "adaptive INDI, G from the fault estimator's report (fault_estimator.hpp)", true,
+       &detail::make_indi_estimator<S>},
   }};
   return table;
 }

@@ -122,7 +122,7 @@ class Reader {
     return v.get<std::string>();
   }
   [[nodiscard]] std::string one_of(const char* key, std::initializer_list<const char*> choices) const {
-    const std::string s = text(key);
+    std::string s = text(key);
     std::string list;
     for (const char* c : choices) {
       if (s == c) return s;
@@ -202,9 +202,11 @@ sim::RotorFault<S> read_fault(const Reader& r, const std::string& where) {
         if (!(x >= lo && x <= hi)) r.fail(kw + "." + key, "out of range [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
         return static_cast<S>(x);
       };
-      for (auto it = kj.begin(); it != kj.end(); ++it)
-        if (it.key() != "t_s" && it.key() != "alpha" && it.key() != "beta")
+      for (auto it = kj.begin(); it != kj.end(); ++it) {
+        if (it.key() != "t_s" && it.key() != "alpha" && it.key() != "beta") {
           r.fail(kw + "." + it.key(), "unknown field (known: t_s, alpha, beta)");
+        }
+      }
       k[i] = sim::FaultKnot<S>{get("t_s", 0.0, 3600.0), get("alpha", 0.0, 1.0), get("beta", 0.0, 1.0)};
       if (i > 0 && k[i].t_s < k[i - 1].t_s) r.fail(kw + ".t_s", "knots must be sorted by time");
     }

@@ -83,7 +83,7 @@ if(QUADFTC_BUILD_TESTS)
     # INDI (plain and adaptive) and the paper's gradient adaptive law on exp1 ("adaptive", the
     # composite law, is sim_cli_exp1_adaptive above): stable, metrics recomputed from the CSV,
     # estimates in Theta.
-    foreach(indi indi indi-adaptive adaptive-gradient)
+    foreach(indi indi indi-adaptive indi-estimator adaptive-gradient)
       add_test(NAME sim_cli_exp1_${indi}
         COMMAND quadftc-sim --scenario exp1 --controller ${indi} --preset tuned
                 --out ${sim_out}/exp1_${indi} --seed 1 --log-every 1)

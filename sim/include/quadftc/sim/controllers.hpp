@@ -80,4 +80,13 @@ template <typename Scalar>
                               adaptive ? presets::tuned_indi_adaptation<Scalar>() : indi_no_adaptation<Scalar>());
 }
 
+/// Adaptive INDI with the library's FaultEstimator (default FaultEstimatorParams): G follows
+/// the estimator's report, no NLMS.
+template <typename Scalar>
+[[nodiscard]] inline IndiAttitude<Scalar, Estimation::fault_estimator> make_indi_estimator(bool altitude) noexcept {
+  const VehicleParams<Scalar> v = presets::paper_testbed<Scalar>();
+  return IndiAttitude<Scalar, Estimation::fault_estimator>(v, presets::tuned_indi<Scalar>(), plus_mixer<Scalar>(v),
+                                                           law_options<Scalar>(altitude), presets::tuned_gains<Scalar>());
+}
+
 }  // namespace quadftc::sim
