@@ -26,7 +26,7 @@ list(GET opt_flags -1 expected_opt)
 
 # Every firmware image: one per ESC protocol (firmware/stm32f722/CMakeLists.txt).
 set(firmware_images quadftc_stm32f722 quadftc_stm32f722_pwm quadftc_stm32f722_oneshot125
-    quadftc_stm32f722_multishot quadftc_stm32f722_dshot300 quadftc_stm32f722_dshot600 quadftc_stm32f722_paper)
+    quadftc_stm32f722_multishot quadftc_stm32f722_dshot300 quadftc_stm32f722_dshot600)
 set(images $<TARGET_FILE:quadftc_m7_bench> $<TARGET_FILE:quadftc_m7_trace> $<TARGET_FILE:quadftc_m7_exp1>)
 foreach(fw IN LISTS firmware_images)
   list(APPEND images $<TARGET_FILE:${fw}>)
@@ -80,11 +80,12 @@ if(TARGET quadftc_m7_exp1)
 endif()
 
 # Flash of every image, whole and its control code (m7_check.py control_code_bytes); the
-# paper-pipeline image's control code must fit 32 KiB (docs/benchmarks.md gives all of them).
+# control code of every protocol image (the paper's pipeline) must fit 32 KiB; the image with
+# the fault estimator is printed (docs/benchmarks.md gives all of them).
 foreach(fw IN LISTS firmware_images)
-  set(limit)
-  if(fw STREQUAL "quadftc_stm32f722_paper")
-    set(limit --max-control-flash 32768)
+  set(limit --max-control-flash 32768)
+  if(fw STREQUAL "quadftc_stm32f722")
+    set(limit)
   endif()
   add_test(NAME m7_firmware_${fw} COMMAND ${check} firmware --size ${CMAKE_SIZE} --nm ${CMAKE_NM} ${limit} $<TARGET_FILE:${fw}>)
 endforeach()
