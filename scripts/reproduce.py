@@ -25,7 +25,9 @@ CONTROLLERS = []  # every controller quadftc-sim has (--list-controllers), fille
 
 def controllers(cli):
     out = subprocess.run([cli, "--list-controllers"], check=True, capture_output=True, text=True).stdout
-    return [line.split()[0] for line in out.splitlines() if line.strip()]
+    # "switching" flies the rotor-loss loop (its own metrics; docs/rotor_loss.md), not the
+    # closed loop the table compares.
+    return [line.split()[0] for line in out.splitlines() if line.strip() and line.split()[0] != "switching"]
 
 
 def scenarios(cli):

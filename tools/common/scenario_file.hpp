@@ -250,7 +250,7 @@ template <typename S>
   if (out.name.empty()) r.fail("name", "must not be empty");
   out.description = r.has("description") ? r.text("description") : std::string();
   out.scenario.duration_s = static_cast<S>(r.number("duration_s", 1e-3, 3600.0));
-  if (r.has("vehicle")) out.vehicle = r.one_of("vehicle", {"paper-testbed"});
+  if (r.has("vehicle")) out.vehicle = r.one_of("vehicle", {"paper-testbed", "rflysim-x450"});
   if (r.has("controller")) {
     const Reader c = r.object("controller");
     c.only({"name", "preset", "altitude", "sigma_rho", "sigma_kappa"});

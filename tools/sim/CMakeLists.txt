@@ -91,5 +91,38 @@ if(QUADFTC_BUILD_TESTS)
         COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_metrics.py ${sim_out}/exp1_${indi} --expect-stable)
       set_tests_properties(sim_cli_exp1_${indi}_metrics_match_csv PROPERTIES DEPENDS sim_cli_exp1_${indi})
     endforeach()
+
+    # The switching loop (sim/spinning_flight.hpp): metrics.json recomputed from the CSV.
+    # X450: rotor 1 lost at 5 s is reported and the reduced law is on within 50 ms; exp1's
+    # partial fault switches nothing and costs less than 0.5 m; the paper's testbed reports
+    # its touchdown after a rotor loss (docs/rotor_loss.md).
+    add_test(NAME sim_cli_x450_rotor_loss
+      COMMAND quadftc-sim --vehicle rflysim-x450 --scenario rotor-loss --out ${sim_out}/x450_rotor_loss
+              --seed 1 --log-every 1 --duration 10)
+    add_test(NAME sim_cli_x450_rotor_loss_metrics
+      COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_switching.py ${sim_out}/x450_rotor_loss
+              --fault-time 5 --lost-rotor 1)
+    set_tests_properties(sim_cli_x450_rotor_loss_metrics PROPERTIES DEPENDS sim_cli_x450_rotor_loss)
+    add_test(NAME sim_cli_x450_exp1
+      COMMAND quadftc-sim --vehicle rflysim-x450 --controller switching --scenario exp1
+              --out ${sim_out}/x450_exp1 --seed 2 --log-every 1 --duration 10)
+    add_test(NAME sim_cli_x450_exp1_metrics
+      COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_switching.py ${sim_out}/x450_exp1
+              --fault-time 5 --no-crash --max-altitude-loss 0.5)
+    set_tests_properties(sim_cli_x450_exp1_metrics PROPERTIES DEPENDS sim_cli_x450_exp1)
+    add_test(NAME sim_cli_paper_switching_rotor_loss
+      COMMAND quadftc-sim --vehicle paper --controller switching --scenario rotor-loss
+              --out ${sim_out}/paper_switching --seed 1 --log-every 1 --duration 12)
+    add_test(NAME sim_cli_paper_switching_rotor_loss_metrics
+      COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_switching.py ${sim_out}/paper_switching
+              --fault-time 5 --lost-rotor 1)
+    set_tests_properties(sim_cli_paper_switching_rotor_loss_metrics PROPERTIES DEPENDS sim_cli_paper_switching_rotor_loss)
   endif()
+  # Only the switching loop has an X450 build; the others are refused, with a message.
+  add_test(NAME sim_cli_x450_refuses_registry_controller
+    COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:quadftc-sim>;--vehicle;rflysim-x450;--scenario;exp1;--controller;adaptive;--preset;tuned;--out;${sim_out}/bad_x450"
+            "-DREGEX=flies --controller switching only" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
+  add_test(NAME sim_cli_switching_refuses_initial_attitude
+    COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:quadftc-sim>;--controller;switching;--scenario;no-fault-tilt20;--out;${sim_out}/bad_switching"
+            "-DREGEX=does not fly an initial attitude" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
 endif()

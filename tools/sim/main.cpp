@@ -7,10 +7,16 @@
 //               [--sigma-rho S] [--sigma-kappa S]   (adaptation gains, all rotors)
 //               [--fault-rotor N --fault-factor A]  (replace the faults: rotor N at alpha = beta = A)
 //               [--motor-tau S] [--gyro-noise-scale X]  (plant rotor lag, gyro noise density factor)
+//   quadftc-sim --vehicle paper|rflysim-x450 --controller switching (--scenario NAME | --scenario-file FILE)
+//               --out DIR [...]                   (the rotor-loss loop, sim/spinning_flight.hpp)
 //   quadftc-sim --list
 //   quadftc-sim --help                                (generated from the options below)
 //
-// Writes DIR/timeseries.csv and DIR/metrics.json. Everything that simulates lives in
+// Writes DIR/timeseries.csv and DIR/metrics.json. The controllers of the registry fly the
+// paper's testbed in sim::ClosedLoop; `switching` (backstepping, and the reduced-attitude law
+// once a rotor is reported lost, reduced_attitude.hpp) flies either vehicle in
+// sim::SpinningFlight, which has a ground, rotor gyroscopic terms and the ESC dead zone
+// (docs/simulation.md, "Vehicles and the rotor-loss loop"). Everything that simulates lives in
 // sim/include/quadftc/sim/; scenario files are read by tools/common/scenario_file.hpp
 // (format: docs/simulation.md; the named scenarios as files: tools/sim/scenarios/); the
 // controllers come from the table in tools/common/controller_registry.hpp. This file
@@ -34,11 +40,19 @@
 #include "controller_registry.hpp"
 #include "guarded_main.hpp"
 #include "quadftc/sim/closed_loop.hpp"
+#include "quadftc/sim/spinning_flight.hpp"
 #include "scenario_file.hpp"
 
 namespace {
 
 using quadftc::sim::ScenarioId;
+
+// The rotor-loss loop's controller: not in the registry, because it flies sim::SpinningFlight
+// (its own plant, ground and detection), not sim::ClosedLoop.
+constexpr const char* kSwitching = "switching";
+constexpr const char* kSwitchingDescription =
+    "backstepping, then the reduced-attitude law once a rotor is lost (reduced_attitude.hpp; "
+    "the rotor-loss loop, --vehicle paper|rflysim-x450)";
 
 struct Options {
   std::string scenario;
@@ -46,6 +60,7 @@ struct Options {
   std::string controller;
   std::string preset;
   std::string out;
+  std::string vehicle;  // empty: the scenario file's, else paper
   std::string imu = "mpu9250";
   std::string scalar = "float";
   std::uint64_t seed = 1;
@@ -61,6 +76,7 @@ struct Options {
   bool altitude = false;
   bool no_mag = false;
   bool imu_given = false;
+  bool preset_given = false;
   long log_every = 5;
   long substeps = 4;
   bool substeps_given = false;
@@ -104,7 +120,11 @@ int parse(int argc, char** argv, Options& o) {
   auto* file = app.add_option("--scenario-file", o.scenario_file, "scenario file (JSON, docs/simulation.md)")
                    ->check(CLI::ExistingFile);
   named->excludes(file);
-  app.add_option("--controller", o.controller, "controller: " + quadftc::cli::controller_names());
+  app.add_option("--controller", o.controller,
+                 "controller: " + quadftc::cli::controller_names() + ", " + kSwitching +
+                     " (default with --vehicle rflysim-x450)");
+  app.add_option("--vehicle", o.vehicle, "vehicle preset (rflysim-x450: the switching loop only)")
+      ->check(CLI::IsMember({"paper", "rflysim-x450"}));
   app.add_option("--preset", o.preset, "gain preset")->check(CLI::IsMember({"paper", "tuned"}));
   app.add_option("--out", o.out, "output directory (created)");
   app.add_option("--seed", o.seed, "IMU noise seed (non-negative integer)");
@@ -114,6 +134,7 @@ int parse(int argc, char** argv, Options& o) {
       ->excludes(file);
   app.add_flag("--altitude", o.altitude, "close the altitude loop (ControlMode::altitude_attitude)");
   app.add_flag("--no-mag", o.no_mag, "6-axis filter (no magnetometer)");
+  auto* preset = app.get_option("--preset");
   auto* imu = app.add_option("--imu", o.imu, "IMU model")->check(CLI::IsMember({"mpu9250", "uncalibrated", "ideal"}));
   app.add_option("--scalar", o.scalar, "floating-point type of the loop")->check(CLI::IsMember({"float", "double"}));
   app.add_option("--log-every", o.log_every, "write every N-th control step to the CSV")->check(CLI::Range(1L, 1000L));
@@ -153,9 +174,11 @@ int parse(int argc, char** argv, Options& o) {
   }
   if (list_controllers) {
     for (const auto& row : quadftc::cli::controller_table<double>()) std::printf("%s  %s\n", row.name, row.description);
+    std::printf("%s  %s\n", kSwitching, kSwitchingDescription);
     return 2;
   }
   o.imu_given = imu->count() > 0;
+  o.preset_given = preset->count() > 0;
   o.substeps_given = sub->count() > 0;
   if (o.scenario_file.empty()) {
     ScenarioId id{};
@@ -272,6 +295,7 @@ int run(const Options& o, const Resolved<S>& rv, Controller controller) {
   nlohmann::ordered_json js;
   js["scenario"] = rv.scenario;
   js["controller"] = rv.controller;
+  js["vehicle"] = "paper";
   js["preset"] = rv.preset;
   if (!o.scenario_file.empty()) js["scenario_file"] = o.scenario_file;
   js["mode"] = rv.altitude ? "altitude" : "attitude";
@@ -292,6 +316,10 @@ int run(const Options& o, const Resolved<S>& rv, Controller controller) {
   js["recovery_time_s"] = m.recovered() ? num(static_cast<double>(m.recovery_time_s())) : nlohmann::ordered_json();
   js["saturated_fraction"] = num(static_cast<double>(m.saturated_fraction()));
   js["diverged"] = m.diverged();
+  // sim::ClosedLoop has no ground: a crash is the loss of attitude (the divergence limit),
+  // and there is no touchdown (the switching loop reports both, run_switching).
+  js["crashed"] = m.diverged();
+  js["touchdown_speed_mps"] = nlohmann::ordered_json();
   js["theta_rho_hat"] = vec4(loop.theta_rho_hat());
   js["theta_kappa_hat"] = vec4(loop.theta_kappa_hat());
   js["theta_max"] = num(static_cast<double>(loop.theta_max()));
@@ -345,6 +373,119 @@ int run(const Options& o, const Resolved<S>& rv, Controller controller) {
   return 0;
 }
 
+// The rotor-loss loop (sim/spinning_flight.hpp) on the chosen vehicle: the scenario's faults
+// at its fault time, 10 m above the ground, position held. What that loop cannot fly (a
+// setpoint schedule, an initial attitude, model mismatch, another controller or gain preset,
+// the attitude-only mode or the 6-axis filter) is refused, not ignored.
+template <typename S>
+int run_switching(const Options& o, const std::string& vehicle, const quadftc::sim::Scenario<S>& sc,
+                  const std::string& scenario_name, const std::optional<quadftc::cli::ScenarioFile<S>>& file) {
+  using namespace quadftc;
+  const auto refuse = [](const char* what) {
+    std::fprintf(stderr, "quadftc-sim: the switching loop (sim/spinning_flight.hpp) does not fly %s\n", what);
+    return 1;
+  };
+  if (!sc.setpoint.empty()) return refuse("a setpoint schedule");
+  if (sc.initial_roll_rad != S(0) || sc.initial_pitch_rad != S(0) || sc.initial_yaw_rad != S(0))
+    return refuse("an initial attitude");
+  if (file && !file->mismatch.none()) return refuse("model mismatch");
+  if (o.preset_given && o.preset != "tuned") return refuse("the paper's gain preset (tuned gains only)");
+  if (o.no_mag || (file && !file->use_mag)) return refuse("the 6-axis filter");
+  if (o.sigma_rho >= 0.0 || o.sigma_kappa >= 0.0) return refuse("adaptation gains (its laws do not adapt)");
+  const S t_af = std::isfinite(sc.fault_time_s) ? sc.fault_time_s : sc.duration_s;
+  const bool x450 = vehicle == "rflysim-x450";
+  sim::SpinningFlightConfig<S> c = x450 ? sim::x450_rotor_loss_config<S>(-1, t_af, sc.duration_s, o.seed)
+                                        : sim::paper_rotor_loss_config<S>(-1, t_af, sc.duration_s, o.seed);
+  c.faults = sc.faults;
+  if (o.fault_rotor > 0) {
+    c.faults = sim::FaultSchedule<S, 4>{};
+    c.faults.rotor[static_cast<std::size_t>(o.fault_rotor - 1)] =
+        sim::step_fault<S>(t_af, static_cast<S>(o.fault_factor), static_cast<S>(o.fault_factor));
+  }
+  (void)cli::imu_from_name<S>(o.imu_given || !file ? o.imu : file->imu, c.imu);
+  c.imu.gyro_noise_density *= static_cast<S>(o.gyro_noise_scale);
+  if (o.motor_tau_s > 0.0) c.motor_time_constant_s = static_cast<S>(o.motor_tau_s);
+  if (o.drag_per_s >= 0.0) c.drag_per_s = static_cast<S>(o.drag_per_s);
+  else if (file && file->drag_per_s) c.drag_per_s = static_cast<S>(*file->drag_per_s);
+  c.substeps = o.substeps_given || !file || !file->substeps ? static_cast<int>(o.substeps) : *file->substeps;
+  if (!make_dirs(o.out)) {
+    std::fprintf(stderr, "quadftc-sim: cannot create output directory '%s'\n", o.out.c_str());
+    return 1;
+  }
+  const std::string csv_path = o.out + "/timeseries.csv";
+  std::FILE* csv = std::fopen(csv_path.c_str(), "w");
+  if (csv == nullptr) {
+    std::fprintf(stderr, "quadftc-sim: cannot write '%s'\n", csv_path.c_str());
+    return 1;
+  }
+  // Speeds in the vehicle preset's unit (rad/s for the X450, rpm for the paper's testbed).
+  std::fprintf(csv, "t_s,north_m,east_m,down_m,height_m,vn_mps,ve_mps,vd_mps,p_rad_s,q_rad_s,r_rad_s,axis_n,axis_e,"
+                    "axis_d,des_n,des_e,des_d,axis_error_deg,speed1,speed2,speed3,speed4,reduced\n");
+  sim::SpinningFlight<S> flight(c);
+  const auto d = [](S x) { return static_cast<double>(x); };
+  const double r2d = 180.0 / 3.14159265358979323846;
+  long step = 0;
+  for (; step < flight.step_count(); ++step) {
+    const sim::SpinningRecord<S> r = flight.step();
+    const bool last = flight.metrics().touched_ground || !flight.metrics().finite || step + 1 == flight.step_count();
+    if (step % o.log_every == 0 || last) {
+      std::fprintf(csv, "%.6f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,",
+                   d(r.t_s), d(r.position_m.x()), d(r.position_m.y()), d(r.position_m.z()), -d(r.position_m.z()),
+                   d(r.velocity_mps.x()), d(r.velocity_mps.y()), d(r.velocity_mps.z()), d(r.body_rate_rad_s.x()),
+                   d(r.body_rate_rad_s.y()), d(r.body_rate_rad_s.z()), d(r.thrust_axis_world.x()),
+                   d(r.thrust_axis_world.y()), d(r.thrust_axis_world.z()), d(r.desired_axis_world.x()),
+                   d(r.desired_axis_world.y()), d(r.desired_axis_world.z()), d(r.axis_error_rad) * r2d);
+      std::fprintf(csv, "%.2f,%.2f,%.2f,%.2f,%d\n", d(r.rotor_speed(0)), d(r.rotor_speed(1)), d(r.rotor_speed(2)),
+                   d(r.rotor_speed(3)), r.reduced_active ? 1 : 0);
+    }
+    if (last) break;
+  }
+  flight.finish();
+  std::fclose(csv);
+  const sim::SpinningMetrics<S>& m = flight.metrics();
+  const auto num = [](double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(); };
+  const bool faulted = std::isfinite(sc.fault_time_s) || o.fault_rotor > 0;
+  nlohmann::ordered_json js;
+  js["scenario"] = scenario_name;
+  js["controller"] = kSwitching;
+  js["vehicle"] = vehicle;
+  js["preset"] = "tuned";
+  if (!o.scenario_file.empty()) js["scenario_file"] = o.scenario_file;
+  js["mode"] = "altitude";
+  js["scalar"] = o.scalar;
+  js["imu"] = o.imu_given || !file ? o.imu : file->imu;
+  js["seed"] = o.seed;
+  js["height_m"] = num(d(c.altitude_m));
+  js["duration_s"] = num(d(flight.plant().time_s()));
+  js["fault_time_s"] = faulted ? num(d(t_af)) : nlohmann::ordered_json();
+  js["crashed"] = m.crashed;
+  js["touched_ground"] = m.touched_ground;
+  js["touchdown_speed_mps"] = m.touched_ground ? num(d(m.touchdown_speed_mps)) : nlohmann::ordered_json();
+  js["altitude_loss_m"] = num(d(m.altitude_loss_m));
+  js["altitude_recovery_time_s"] = m.recovery_time_s >= S(0) ? num(d(m.recovery_time_s)) : nlohmann::ordered_json();
+  // The thrust-axis window opens settle_s after the fault with the reduced law active; a run
+  // that ended before it has no value (null), not 0.
+  const bool window = m.detected_rotor >= 0 && flight.plant().time_s() > t_af + c.settle_s;
+  js["thrust_axis_rms_deg"] = window ? num(d(m.axis_error_rms_rad) * r2d) : nlohmann::ordered_json();
+  js["yaw_rate_mean_rad_s"] = window ? num(d(m.yaw_rate_mean_rad_s)) : nlohmann::ordered_json();
+  js["horizontal_drift_max_m"] = num(d(m.horizontal_drift_max_m));
+  js["detected_rotor"] = m.detected_rotor >= 0 ? nlohmann::ordered_json(m.detected_rotor + 1) : nlohmann::ordered_json();
+  js["detect_time_s"] = m.detected_rotor >= 0 ? num(d(m.detect_time_s)) : nlohmann::ordered_json();
+  js["diverged"] = !m.finite;
+  js["control_steps"] = step < flight.step_count() ? step + 1 : flight.step_count();
+  std::ofstream jf(o.out + "/metrics.json");
+  jf << js.dump(2) << "\n";
+  if (!jf) {
+    std::fprintf(stderr, "quadftc-sim: cannot write '%s/metrics.json'\n", o.out.c_str());
+    return 1;
+  }
+  std::printf("%s %s %s: %s, altitude loss %.2f m", scenario_name.c_str(), kSwitching, vehicle.c_str(),
+              m.crashed ? "CRASHED" : (m.touched_ground ? "landed" : "airborne"), d(m.altitude_loss_m));
+  if (m.touched_ground) std::printf(", touchdown %.2f m/s", d(m.touchdown_speed_mps));
+  std::printf(" -> %s\n", o.out.c_str());
+  return 0;
+}
+
 template <typename S>
 int dispatch(const Options& o) {
   namespace sim = quadftc::sim;
@@ -360,6 +501,28 @@ int dispatch(const Options& o) {
   }
   rv.controller = !o.controller.empty() ? o.controller : (file && file->controller.name ? *file->controller.name : "");
   rv.preset = !o.preset.empty() ? o.preset : (file && file->controller.preset ? *file->controller.preset : "");
+  const std::string vehicle = !o.vehicle.empty() ? o.vehicle
+                              : (file && file->vehicle == "rflysim-x450") ? "rflysim-x450"
+                                                                         : "paper";
+  if (rv.controller == kSwitching || (vehicle == "rflysim-x450" && rv.controller.empty())) {
+    if (file) {
+      sim::Scenario<S> sc = file->named_scenario();
+      if (o.duration_s > 0.0) sc.duration_s = static_cast<S>(o.duration_s);
+      return run_switching<S>(o, vehicle, sc, file->name, file);
+    }
+    sim::ScenarioId id{};
+    (void)sim::scenario_from_name(o.scenario.c_str(), id);  // parse() checked the name
+    const S t_af = o.fault_time_s > 0.0 ? static_cast<S>(o.fault_time_s) : sim::default_fault_time_s<S>();
+    const S duration = o.duration_s > 0.0 ? static_cast<S>(o.duration_s) : sim::default_duration_s<S>();
+    return run_switching<S>(o, vehicle, sim::make_scenario<S>(id, t_af, duration), o.scenario, file);
+  }
+  if (vehicle != "paper") {
+    std::fprintf(stderr,
+                 "quadftc-sim: --vehicle %s flies --controller %s only (the other controllers' presets are the "
+                 "paper testbed's, in rpm)\n",
+                 vehicle.c_str(), kSwitching);
+    return 1;
+  }
   const auto* row = quadftc::cli::find_controller<S>(rv.controller);
   if (row == nullptr) {
     std::fprintf(stderr, "quadftc-sim: --controller must be one of %s (got '%s')\n",

@@ -95,6 +95,22 @@ template <typename Scalar>
   return c;
 }
 
+/// The paper's testbed (Table 1, "+" frame, rpm) in the same loop: what its thrust-to-weight
+/// of 1.35 allows after a rotor loss (docs/rotor_loss.md). The paper gives neither a rotor
+/// inertia nor a motor lag: no gyroscopic rotor terms (J_r = 0, as its model) and the
+/// X450's 20 ms lag, stated as assumptions of this run.
+template <typename Scalar>
+[[nodiscard]] inline SpinningFlightConfig<Scalar> paper_rotor_loss_config(int rotor, Scalar t_fault, Scalar duration_s,
+                                                                          std::uint64_t seed) noexcept {
+  SpinningFlightConfig<Scalar> c = x450_rotor_loss_config<Scalar>(rotor, t_fault, duration_s, seed);
+  c.vehicle = presets::paper_testbed<Scalar>();
+  c.pwm = presets::paper_pwm<Scalar>();
+  c.mixer = plus_mixer<Scalar>(c.vehicle);
+  c.rotor_inertia_kgm2 = Scalar(0);
+  c.motor_time_constant_s = Scalar(0.02);
+  return c;
+}
+
 /// Per-step record (what the plots show).
 template <typename Scalar>
 struct SpinningRecord {
