@@ -74,6 +74,20 @@ struct SpinningFlightConfig {
   Scalar target_speed_mps = Scalar(0.5);
 };
 
+/// Reduced-attitude gains of the X450 rotor-loss study with the capture from hover on
+/// (docs/capture.md): 16 deg tilt (relaxed hover at 32.2 rad/s body z rate, inside the
+/// MPU-9250 range, neighbours at 370 rad/s, above the lowest running speed), capture phase
+/// until |omega_z| = 30 rad/s, back to it below 15 rad/s.
+template <typename Scalar>
+[[nodiscard]] inline ReducedAttitudeGains<Scalar> x450_capture_gains(Scalar motor_time_constant_s) noexcept {
+  ReducedAttitudeGains<Scalar> g = default_reduced_attitude_gains<Scalar>();
+  g.tilt_rad = Scalar(16) * Constants<Scalar>::deg_to_rad();
+  g.capture_exit_rate_rad_s = Scalar(30);
+  g.capture_enter_rate_rad_s = Scalar(15);
+  g.motor_time_constant_s = motor_time_constant_s;
+  return g;
+}
+
 /// X450 preset with 20 ms motor lag, MPU-9250 IMU, rotor loss of `rotor` at t_fault.
 template <typename Scalar>
 [[nodiscard]] inline SpinningFlightConfig<Scalar> x450_rotor_loss_config(int rotor, Scalar t_fault, Scalar duration_s,
@@ -90,7 +104,7 @@ template <typename Scalar>
   c.duration_s = duration_s;
   c.altitude_m = Scalar(10);
   c.seed = seed;
-  c.reduced = default_reduced_attitude_gains<Scalar>();
+  c.reduced = x450_capture_gains<Scalar>(c.motor_time_constant_s);
   c.normal = presets::tuned_gains<Scalar>();
   return c;
 }
