@@ -67,9 +67,9 @@ struct ReducedAttitudeGains {
   /// Spinning phase with the capture on (docs/capture.md): LQR about the relaxed-hover
   /// equilibrium at tilt_rad (azimuth chosen to equalise the two neighbours), with the
   /// motor lag as state. Weights: axis [1/rad^2], rates [s^2/rad^2], rotor forces [1/N^2].
-  Scalar spin_axis_weight = Scalar(1);
+  Scalar spin_axis_weight = Scalar(3);
   Scalar spin_rate_weight = Scalar(0.01);
-  Scalar spin_force_weight = Scalar(0.01);
+  Scalar spin_force_weight = Scalar(0.003);
   Scalar motor_time_constant_s = Scalar(0.02);  ///< first-order rotor lag of the model [s]
 };
 
