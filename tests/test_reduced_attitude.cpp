@@ -8,6 +8,7 @@
 #include "quadftc/reduced_attitude.hpp"
 
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Dense>
 
@@ -16,6 +17,7 @@
 #include "quadftc/mixer.hpp"
 #include "quadftc/presets.hpp"
 #include "quadftc/sim/plant.hpp"
+#include "quadftc/sim/spinning_flight.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -320,3 +322,157 @@ TEST(ReducedAttitude, ThrustToWeightNeededOnThreeRotors) {
 }
 
 }  // namespace
+
+// Capture from the non-spinning hover (docs/capture.md): the X450 study's closed loop
+// (sim/spinning_flight.hpp: plant with rotor gyroscopic terms, 20 ms lag, ESC dead zone,
+// MPU-9250 with gyro clipping, Madgwick filter, measured-speed detection), loss at t = 5 s
+// from 10 m hover. Bounds: the (altitude loss <= 1.5 m, back within 0.5 m in 3 s,
+// thrust-axis rms <= 5 deg), tightened toward what the law reaches (docs/capture.md:
+// 0.02-0.03 m, never outside 0.5 m, 2.2-2.3 deg over 8-15 s).
+namespace capture {
+
+quadftc::sim::SpinningMetrics<double> fly_loss(int rotor, double duration_s, double noise, double manoeuvre_rad,
+                                               double north_m, Vec4<double>* final_speed, Vec3<double>* final_rate) {
+  auto c = quadftc::sim::x450_rotor_loss_config<double>(rotor, 5.0, duration_s, 1);
+  c.imu_noise_scale = noise;
+  c.manoeuvre_rad = manoeuvre_rad;
+  c.manoeuvre_t0_s = 4.0;
+  c.manoeuvre_t1_s = 6.0;
+  c.target_north_m = north_m;
+  c.target_start_s = 20.0;
+  quadftc::sim::SpinningFlight<double> f(c);
+  const auto m = f.run();
+  if (final_speed != nullptr) *final_speed = f.plant().rotors().speed();
+  if (final_rate != nullptr) *final_rate = f.plant().state().body_rate_rad_s;
+  return m;
+}
+
+void expect_captured(const quadftc::sim::SpinningMetrics<double>& m, int rotor, double loss_m, double rms_deg) {
+  EXPECT_TRUE(m.finite) << "rotor " << rotor + 1;
+  EXPECT_FALSE(m.crashed) << "rotor " << rotor + 1;
+  EXPECT_FALSE(m.touched_ground) << "rotor " << rotor + 1;
+  EXPECT_EQ(m.detected_rotor, rotor);
+  EXPECT_LT(m.altitude_loss_m, loss_m) << "rotor " << rotor + 1;
+  EXPECT_GE(m.recovery_time_s, 0.0) << "rotor " << rotor + 1;
+  EXPECT_LE(m.recovery_time_s, 3.0) << "rotor " << rotor + 1;
+  EXPECT_LT(m.axis_error_rms_rad * 180.0 / 3.14159265358979323846, rms_deg) << "rotor " << rotor + 1;
+}
+
+}  // namespace capture
+
+TEST(ReducedAttitudeCapture, LossAtHoverIsCapturedIntoTheRelaxedHoverForEachRotor) {
+  const auto v = quadftc::presets::rflysim_x450<double>();
+  for (int rotor = 0; rotor < 4; ++rotor) {
+    Vec4<double> speed;
+    Vec3<double> rate;
+    const auto m = capture::fly_loss(rotor, 15.0, 1.0, 0.0, 0.0, &speed, &rate);
+    capture::expect_captured(m, rotor, 0.1, 3.0);
+    EXPECT_LT(m.horizontal_drift_max_m, 1.0);
+    // Spinning with the three remaining rotors running above the lowest running speed, the
+    // body z rate inside the gyro range; a counter-clockwise rotor lost: omega_z < 0.
+    for (int s = 0; s < 4; ++s) {
+      if (s == rotor) {
+        EXPECT_LT(speed(s), 1.0);  // stopped (the lag decays to 0)
+      } else {
+        EXPECT_GT(speed(s), v.rotor_speed_min + 30.0) << "rotor " << rotor + 1 << ", speed " << s + 1;
+      }
+    }
+    EXPECT_GT(std::abs(rate.z()), 25.0);
+    EXPECT_LT(std::abs(rate.z()), 34.9);
+    EXPECT_EQ(rate.z() < 0.0, rotor < 2);
+  }
+}
+
+TEST(ReducedAttitudeCapture, CapturedWithThreeTimesTheImuNoiseAndDuringAManoeuvre) {
+  for (int rotor = 0; rotor < 4; ++rotor) {
+    capture::expect_captured(capture::fly_loss(rotor, 15.0, 3.0, 0.0, 0.0, nullptr, nullptr), rotor, 0.1, 3.0);
+    // Loss in the middle of a 10 deg roll manoeuvre (setpoint 4 s to 6 s).
+    capture::expect_captured(capture::fly_loss(rotor, 15.0, 1.0, 10.0 * 3.14159265358979323846 / 180.0, 0.0,
+                                               nullptr, nullptr),
+                             rotor, 0.1, 4.0);
+  }
+}
+
+TEST(ReducedAttitudeCapture, TranslatesFiveMetresWhileSpinning) {
+  for (const int rotor : {0, 2}) {
+    Vec4<double> speed;
+    const auto m = capture::fly_loss(rotor, 45.0, 1.0, 0.0, 5.0, &speed, nullptr);
+    capture::expect_captured(m, rotor, 0.1, 2.0);
+    EXPECT_LT(m.horizontal_drift_max_m, 1.5);  // from the moving target
+    EXPECT_LT(m.final_position_error_m, 0.2);  // at the 5 m target
+  }
+}
+
+// After a long spinning phase the state is the relaxed-hover equilibrium the law solved for
+// (neighbours at equal speed, docs/capture.md): steady rotor speeds and spin.
+TEST(ReducedAttitudeCapture, SettlesAtTheEqualisedNeighbourEquilibrium) {
+  Vec4<double> speed;
+  Vec3<double> rate;
+  const auto m = capture::fly_loss(0, 40.0, 1.0, 0.0, 0.0, &speed, &rate);
+  capture::expect_captured(m, 0, 0.1, 1.5);
+  EXPECT_NEAR(speed(2), speed(3), 10.0);
+  EXPECT_GT(speed(1), 2.0 * speed(2));  // the opposite rotor carries most of the thrust
+  EXPECT_NEAR(rate.z(), -32.2, 0.5);    // 16 deg row of docs/capture.md
+}
+
+TYPED_TEST(ReducedAttitudeTyped, CaptureConfigurationIsCheckedAndTheCapturePhaseHasNoOppositeRotor) {
+  using S = TypeParam;
+  const auto v = quadftc::presets::rflysim_x450<S>();
+  const Mat4<S> mix = quadftc::x_mixer(v);
+  const S jr = quadftc::presets::rflysim_x450_rotor_inertia_kgm2<S>();
+  auto g = quadftc::default_reduced_attitude_gains<S>();
+  g.tilt_rad = S(16) * quadftc::Constants<S>::deg_to_rad();
+  g.capture_exit_rate_rad_s = S(30);
+  g.capture_enter_rate_rad_s = S(15);
+  for (int lost = 0; lost < 4; ++lost) {
+    quadftc::ReducedAttitude<S> law(v, g, mix, jr, lost);
+    EXPECT_EQ(law.status(), quadftc::Status::ok) << "lost " << lost;
+    // At rest, level: the capture phase; the opposite rotor (index 3 - lost in PX4 quad-X
+    // order pairs 1-2, 3-4) is stopped and the thrust is along -z_B.
+    const quadftc::VehicleState<S> level{Quat<S>::Identity(), Vec3<S>::Zero(), S(-10), S(0)};
+    const auto out = law.compute(level, quadftc::Setpoint<S>{Quat<S>::Identity(), S(-10)});
+    EXPECT_TRUE(law.capturing());
+    EXPECT_TRUE(quadftc::all_finite(out.wrench));
+    const Vec4<S> x = mix.fullPivLu().solve(out.wrench);
+    const int opposite = lost ^ 1;
+    const double scale = static_cast<double>(v.rotor_speed_max * v.rotor_speed_max) * 1e-4;
+    EXPECT_NEAR(static_cast<double>(x(lost)), 0.0, scale);
+    EXPECT_NEAR(static_cast<double>(x(opposite)), 0.0, scale);
+    EXPECT_NEAR(static_cast<double>(out.wrench(0)), static_cast<double>(v.mass_kg * v.gravity_mps2),
+                0.01 * static_cast<double>(v.mass_kg * v.gravity_mps2));
+    EXPECT_LT(static_cast<double>((law.primary_axis() + Vec3<S>::UnitZ()).norm()), 1e-6);
+    // Spinning fast: the spinning phase, every remaining rotor running.
+    const quadftc::VehicleState<S> spinning{Quat<S>::Identity(), Vec3<S>(S(0), S(0), S(lost < 2 ? -32 : 32)), S(-10),
+                                           S(0)};
+    const auto o2 = law.compute(spinning, quadftc::Setpoint<S>{Quat<S>::Identity(), S(-10)});
+    EXPECT_FALSE(law.capturing());
+    const Vec4<S> x2 = mix.fullPivLu().solve(o2.wrench);
+    for (int s = 0; s < 4; ++s) {
+      if (s != lost) {
+        EXPECT_GT(static_cast<double>(x2(s)), 0.99 * static_cast<double>(v.rotor_speed_min * v.rotor_speed_min));
+      }
+    }
+    // Non-finite input in the capture mode: finite output, status bit.
+    const S nan = std::numeric_limits<S>::quiet_NaN();
+    law.reset();
+    const quadftc::VehicleState<S> bad{Quat<S>::Identity(), Vec3<S>(nan, S(0), S(0)), nan, S(0)};
+    const auto o3 = law.compute(bad, quadftc::Setpoint<S>{Quat<S>::Identity(), S(-10)});
+    EXPECT_TRUE(quadftc::all_finite(o3.wrench));
+    EXPECT_TRUE(quadftc::has(o3.status, quadftc::Status::bad_state));
+  }
+  // Bad capture configuration: reported, not replaced.
+  const auto bad_with = [&](auto edit) {
+    auto b = g;
+    edit(b);
+    return quadftc::has(quadftc::ReducedAttitude<S>(v, b, mix, jr, 0).status(), quadftc::Status::bad_params);
+  };
+  using G = quadftc::ReducedAttitudeGains<S>;
+  EXPECT_TRUE(bad_with([](G& b) { b.capture_enter_rate_rad_s = S(40); }));  // above the exit rate
+  EXPECT_TRUE(bad_with([](G& b) { b.capture_exit_rate_rad_s = S(-1); }));
+  EXPECT_TRUE(bad_with([](G& b) { b.spin_force_weight = S(0); }));
+  EXPECT_TRUE(bad_with([](G& b) { b.capture_torque_weight = std::numeric_limits<S>::infinity(); }));
+  EXPECT_TRUE(bad_with([](G& b) { b.motor_time_constant_s = S(0); }));
+  EXPECT_TRUE(bad_with([](G& b) { b.tilt_rad = S(0); }));  // no relaxed hover without tilt
+  EXPECT_TRUE(bad_with([](G& b) { b.tilt_rad = S(40) * quadftc::Constants<S>::deg_to_rad(); }));  // a neighbour stops
+  EXPECT_FALSE(bad_with([](G&) {}));
+}

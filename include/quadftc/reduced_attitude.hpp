@@ -23,6 +23,12 @@
 ///   realisable, one rotor is fixed at its nearest realisable value (often the opposite
 ///   rotor at 0 while the spin builds up) and the other two fit the demand by least
 ///   squares; the wrench reported is the one the chosen speeds give (roll_pitch_reduced).
+/// - Capture from hover (docs/capture.md), on when capture_exit_rate_rad_s > 0: below that
+///   body spin |omega_z| a capture phase (opposite rotor stopped, the neighbours' torque
+///   about v from an LQR on the transverse model scheduled on the spin and the rotor
+///   momentum, thrust along -z_B); above it an LQR about the relaxed-hover equilibrium
+///   (solved at construction, neighbours at equal speed) with the motor lag as state,
+///   n_bar that equilibrium's axis. Off (the default): the law above, unchanged.
 /// - Allocation through AttitudeLoop: the law chooses the four squared speeds itself (the
 ///   lost rotor's 0) and reports the wrench M x of that choice; effectiveness() is the
 ///   healthy M, regular and well conditioned, so the allocator's exact solution (limits
@@ -33,7 +39,9 @@
 /// Bad input: non-finite state or setpoint -> hold (level target, hover thrust) with
 /// bad_state / bad_setpoint; the collective's up-component is bounded below
 /// (tilt_limited). Bad parameters (non-positive gains, tilt outside [0, 60 deg], singular
-/// 3-rotor matrix, lost rotor out of range) are reported with bad_params, never replaced
+/// 3-rotor matrix, lost rotor out of range; with the capture on: non-positive or non-finite
+/// capture weights, enter rate above the exit rate, no equilibrium with every remaining
+/// rotor in its running range) are reported with bad_params, never replaced
 /// silently: status() carries it and compute() then commands hover thrust with zero torque.
 
 #include <cmath>
