@@ -326,9 +326,9 @@ TEST(ReducedAttitude, ThrustToWeightNeededOnThreeRotors) {
 // Capture from the non-spinning hover (docs/capture.md): the X450 study's closed loop
 // (sim/spinning_flight.hpp: plant with rotor gyroscopic terms, 20 ms lag, ESC dead zone,
 // MPU-9250 with gyro clipping, Madgwick filter, measured-speed detection), loss at t = 5 s
-// from 10 m hover. Bounds: the (altitude loss <= 1.5 m, back within 0.5 m in 3 s,
-// thrust-axis rms <= 5 deg), tightened toward what the law reaches (docs/capture.md:
-// 0.02-0.03 m, never outside 0.5 m, 2.2-2.3 deg over 8-15 s).
+// from 10 m hover. Bounds: the targets listed in docs/capture.md (altitude loss <= 1.5 m,
+// back within 0.5 m in 3 s, thrust-axis rms <= 5 deg), tightened toward what the law
+// reaches there (0.02-0.03 m, never outside 0.5 m, 2.2-3.7 deg over 8-15 s).
 namespace capture {
 
 quadftc::sim::SpinningMetrics<double> fly_loss(int rotor, double duration_s, double noise, double manoeuvre_rad,
@@ -475,4 +475,18 @@ TYPED_TEST(ReducedAttitudeTyped, CaptureConfigurationIsCheckedAndTheCapturePhase
   EXPECT_TRUE(bad_with([](G& b) { b.tilt_rad = S(0); }));  // no relaxed hover without tilt
   EXPECT_TRUE(bad_with([](G& b) { b.tilt_rad = S(40) * quadftc::Constants<S>::deg_to_rad(); }));  // a neighbour stops
   EXPECT_FALSE(bad_with([](G&) {}));
+}
+
+// The float build of the same closed loop (law, filter, plant in float) captures as well.
+TEST(ReducedAttitudeCapture, FloatClosedLoopCapturesTheLossOfMotorOne) {
+  auto c = quadftc::sim::x450_rotor_loss_config<float>(0, 5.0F, 15.0F, 1);
+  quadftc::sim::SpinningFlight<float> f(c);
+  const auto& m = f.run();
+  EXPECT_TRUE(m.finite);
+  EXPECT_FALSE(m.crashed);
+  EXPECT_FALSE(m.touched_ground);
+  EXPECT_LT(static_cast<double>(m.altitude_loss_m), 0.1);
+  EXPECT_GE(static_cast<double>(m.recovery_time_s), 0.0);
+  EXPECT_LE(static_cast<double>(m.recovery_time_s), 3.0);
+  EXPECT_LT(static_cast<double>(m.axis_error_rms_rad) * 180.0 / 3.14159265358979323846, 3.0);
 }
