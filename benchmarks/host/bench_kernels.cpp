@@ -282,10 +282,40 @@ void BM_full_step(benchmark::State& state) {
   }
 }
 
+// The paper's pipeline (Sec. 4-5), AttitudeLoop::step with PaperAdaptiveFtc: 9-axis
+// Madgwick -> adaptive backstepping -> allocation -> gradient adaptation (eqs. 29-30) ->
+// eq. (35) output; no gyro range, no fault estimator (the M7 kernel full_step_paper).
+template <typename S>
+void BM_full_step_paper(benchmark::State& state) {
+  const Samples<S>& in = samples<S>();
+  const quadftc::VehicleParams<S> v = quadftc::presets::paper_testbed<S>();
+  quadftc::AttitudeLoop<S, quadftc::PaperAdaptiveFtc<S>> loop(
+      quadftc::PaperAdaptiveFtc<S>(v, quadftc::presets::tuned_gains<S>(), quadftc::presets::tuned_adaptation<S>(),
+                                   quadftc::plus_mixer<S>(v)),
+      quadftc::allocator_params<S>(v), quadftc::RotorOutput<S>(quadftc::presets::paper_pwm<S>(), v));
+  // Earth field seen at small attitudes near level (no generator draw: the other
+  // benchmarks keep their samples).
+  Vec3<S> mag[sample_count];
+  for (std::uint32_t k = 0; k < sample_count; ++k) {
+    mag[k] = quadftc::rotation_matrix<S>(quadftc::quat_exp<S>(in.hover_gyro[k] * S(0.2))).transpose() *
+             Vec3<S>(S(0.2), S(0), S(0.4));
+  }
+  const quadftc::Setpoint<S> level{Quat<S>::Identity(), S(0)};
+  std::uint32_t i = 0;
+  for (auto _ : state) {
+    const quadftc::ImuSample<S> imu{in.hover_gyro[i], in.hover_accel[i], mag[i], true};
+    quadftc::StepResult<S> r = loop.step(imu, level, S(0.001));
+    benchmark::DoNotOptimize(r);
+    i = (i + 1u) & sample_mask;
+  }
+}
+
 }  // namespace
 
 BENCHMARK_TEMPLATE(BM_full_step, float);
 BENCHMARK_TEMPLATE(BM_full_step, double);
+BENCHMARK_TEMPLATE(BM_full_step_paper, float);
+BENCHMARK_TEMPLATE(BM_full_step_paper, double);
 BENCHMARK_TEMPLATE(BM_adaptation, float);
 BENCHMARK_TEMPLATE(BM_adaptation, double);
 BENCHMARK_TEMPLATE(BM_quat_multiply, float);
