@@ -38,7 +38,7 @@ set(QUADFTC_M7_ARCH_FLAGS "-mcpu=cortex-m7 -mthumb -mfpu=fpv5-sp-d16 -mfloat-abi
 set(CMAKE_C_FLAGS_INIT "${QUADFTC_M7_ARCH_FLAGS} -ffunction-sections -fdata-sections -DNDEBUG")
 set(CMAKE_CXX_FLAGS_INIT
     "${QUADFTC_M7_ARCH_FLAGS} -fno-exceptions -fno-rtti -fno-threadsafe-statics \
--ffunction-sections -fdata-sections -DEIGEN_DONT_VECTORIZE -DEIGEN_MAX_ALIGN_BYTES=0 -DNDEBUG")
+-ffunction-sections -fdata-sections -DEIGEN_DONT_VECTORIZE -DEIGEN_MAX_ALIGN_BYTES=0 -DNDEBUG -DQUADFTC_ARM_FPV5")
 set(CMAKE_ASM_FLAGS_INIT "${QUADFTC_M7_ARCH_FLAGS}")
 set(CMAKE_EXE_LINKER_FLAGS_INIT "${QUADFTC_M7_ARCH_FLAGS} -specs=nano.specs -nostartfiles -Wl,--gc-sections")
 

@@ -9,8 +9,11 @@
 /// - Compare ticks are counts of the PWM timer clock: ticks = round(P_w * clock_hz * 1e-6),
 ///   rounded half up, for a timer whose compare register sets the high time of the pulse.
 ///
-/// The forward chain (in the 1 kHz step) costs one sqrt, two clamps and two multiply-adds
-/// per rotor: the reciprocals of the inverse maps are computed once, at construction.
+/// The forward chain (in the 1 kHz step) costs, per rotor, one VSQRT, a max/min pair and two
+/// multiply-adds, without branches: eq. (35) and the tick conversion are folded into one line,
+/// ticks = round(k_s Omega + k_0) with k_s = slope * clock * 1e-6 and
+/// k_0 = offset * clock * 1e-6 + 1/2, computed once at construction. Only what the step uses
+/// is stored; the inverse maps (analysis, telemetry) divide.
 ///
 /// Bad data: a negative or non-finite squared speed gives the minimum speed and
 /// Status::bad_command; a speed outside [min, max] is clamped with Status::output_clamped.
@@ -25,7 +28,9 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 
+#include "quadftc/detail/compiler.hpp"
 #include "quadftc/params.hpp"
 #include "quadftc/presets.hpp"  // kept for callers that reach the presets through this header
 #include "quadftc/status.hpp"
@@ -72,9 +77,9 @@ class RotorOutput {
     clock_hz_ = pwm.timer_clock_hz;
     speed_min_ = speed_min;
     speed_max_ = speed_max;
-    ticks_per_us_ = clock_hz_ / Scalar(1e6);
-    us_per_tick_ = Scalar(1) / ticks_per_us_;
-    rpm_per_us_ = Scalar(1) / slope_;
+    const Scalar ticks_per_us = clock_hz_ / Scalar(1e6);
+    tick_slope_ = slope_ * ticks_per_us;
+    tick_offset_ = offset_ * ticks_per_us + Scalar(0.5);
   }
 
   /// Limits taken from VehicleParams::rotor_speed_min / rotor_speed_max.
@@ -106,7 +111,7 @@ class RotorOutput {
     RotorCommands<Scalar, N> out;
     out.speed.setConstant(speed_min_);
     out.pulse_width_us.setConstant(pulse_width_us(speed_min_));
-    out.compare_ticks.fill(to_ticks(pulse_width_us(speed_min_)));
+    out.compare_ticks.fill(ticks_from_speed(speed_min_));
     out.clamped = 0u;
     out.status = status_;
     return out;
@@ -140,13 +145,14 @@ class RotorOutput {
     return to_ticks(p);
   }
 
-  /// The whole chain for one rotor.
+  /// The whole chain for one rotor: speed_from_squared, eq. (35), and the ticks of the
+  /// folded line (the ticks of the pulse width, up to float rounding of the fold).
   [[nodiscard]] RotorCommand<Scalar> command(Scalar speed_sq) const noexcept {
     RotorCommand<Scalar> c;
     c.status = Status::ok;
     c.speed = speed_from_squared(speed_sq, &c.status);
     c.pulse_width_us = pulse_width_us(c.speed);
-    c.compare_ticks = to_ticks(c.pulse_width_us);  // in range: the speed is clamped
+    c.compare_ticks = ticks_from_speed(c.speed);  // in range: the speed is clamped
     return c;
   }
 
@@ -155,18 +161,31 @@ class RotorOutput {
   [[nodiscard]] RotorCommands<Scalar, N> command(const Eigen::Matrix<Scalar, N, 1>& speed_sq) const noexcept {
     static_assert(N > 0 && N <= 32, "rotor output: between 1 and 32 rotors");
     RotorCommands<Scalar, N> out;
-    out.clamped = 0;
-    out.status = status_;
+    std::uint32_t bad = 0u;
+    std::uint32_t clipped = 0u;
     for (int s = 0; s < N; ++s) {
-      const RotorCommand<Scalar> c = command(speed_sq(s));
-      out.speed(s) = c.speed;
-      out.pulse_width_us(s) = c.pulse_width_us;
-      out.compare_ticks[static_cast<std::size_t>(s)] = c.compare_ticks;
-      if (has(c.status, Status::output_clamped | Status::bad_command)) {
-        out.clamped |= std::uint32_t{1} << static_cast<unsigned>(s);
-      }
-      out.status |= c.status;
+      // The branch-free form of speed_from_squared: x is usable when clamping it to
+      // [0, max finite] leaves it unchanged (false for a negative x, infinity and NaN; -0 is
+      // a valid zero), so the clamped value is always a valid VSQRT argument; an unusable x
+      // takes the minimum speed.
+      const Scalar x = speed_sq(s);
+      const Scalar safe = detail::clamp_branchless(x, Scalar(0), std::numeric_limits<Scalar>::max());
+      const bool usable = safe == x;
+      const Scalar raw = detail::sqrt_non_negative(safe);
+      const Scalar clamped = detail::clamp_branchless(raw, speed_min_, speed_max_);
+      const Scalar speed = usable ? clamped : speed_min_;
+      const auto bit = std::uint32_t{1} << static_cast<unsigned>(s);
+      bad |= usable ? 0u : bit;
+      clipped |= clamped != raw ? bit : 0u;
+      out.speed(s) = speed;
+      out.pulse_width_us(s) = pulse_width_us(speed);
+      out.compare_ticks[static_cast<std::size_t>(s)] = ticks_from_speed(speed);
     }
+    clipped &= ~bad;
+    out.clamped = bad | clipped;
+    out.status = status_;
+    if (bad != 0u) out.status |= Status::bad_command;
+    if (clipped != 0u) out.status |= Status::output_clamped;
     return out;
   }
 
@@ -174,11 +193,11 @@ class RotorOutput {
 
   /// Timer compare ticks -> pulse width [us].
   [[nodiscard]] Scalar pulse_width_from_ticks(std::uint32_t ticks) const noexcept {
-    return static_cast<Scalar>(ticks) * us_per_tick_;
+    return clock_hz_ > Scalar(0) ? static_cast<Scalar>(ticks) * (Scalar(1e6) / clock_hz_) : Scalar(0);
   }
   /// Pulse width [us] -> speed, the inverse of eq. (35).
   [[nodiscard]] Scalar speed_from_pulse_width(Scalar pulse_us) const noexcept {
-    return (pulse_us - offset_) * rpm_per_us_;
+    return slope_ > Scalar(0) ? (pulse_us - offset_) / slope_ : Scalar(0);
   }
   /// Speed -> squared speed.
   [[nodiscard]] static constexpr Scalar squared(Scalar speed) noexcept { return speed * speed; }
@@ -186,18 +205,21 @@ class RotorOutput {
  private:
   [[nodiscard]] std::uint32_t to_ticks(Scalar pulse_us) const noexcept {
     // pulse_us is in the checked range, so the product is in [0, 4e9): the cast is defined.
-    return static_cast<std::uint32_t>(pulse_us * ticks_per_us_ + Scalar(0.5));
+    return static_cast<std::uint32_t>(pulse_us * (clock_hz_ / Scalar(1e6)) + Scalar(0.5));
+  }
+  /// Eq. (35) and the tick conversion as one multiply-add (speed in [min, max]).
+  [[nodiscard]] std::uint32_t ticks_from_speed(Scalar speed) const noexcept {
+    return static_cast<std::uint32_t>(speed * tick_slope_ + tick_offset_);
   }
 
-  PwmField errors_ = PwmField::none;
   Scalar slope_ = Scalar(0);
   Scalar offset_ = Scalar(0);
   Scalar clock_hz_ = Scalar(0);
   Scalar speed_min_ = Scalar(0);
   Scalar speed_max_ = Scalar(0);
-  Scalar ticks_per_us_ = Scalar(0);
-  Scalar us_per_tick_ = Scalar(0);
-  Scalar rpm_per_us_ = Scalar(0);
+  Scalar tick_slope_ = Scalar(0);   ///< slope * clock * 1e-6 [ticks per rpm]
+  Scalar tick_offset_ = Scalar(0);  ///< offset * clock * 1e-6 + 1/2 [ticks], rounding half up
+  PwmField errors_ = PwmField::none;
   Status status_ = Status::ok;
 };
 

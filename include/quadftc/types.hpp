@@ -60,4 +60,52 @@ template <typename Scalar>
   return x > lo ? (x < hi ? x : hi) : lo;
 }
 
+namespace detail {
+
+/// The larger of a and b (b when they compare unordered). Where the FPU has VMAXNM/VMINNM
+/// (Cortex-M7 FPv5: the m7 toolchain defines QUADFTC_ARM_FPV5) the float forms are one
+/// instruction each; there a NaN operand gives the other one.
+template <typename Scalar>
+[[nodiscard]] inline Scalar max_of(Scalar a, Scalar b) noexcept {
+  return a > b ? a : b;
+}
+template <typename Scalar>
+[[nodiscard]] inline Scalar min_of(Scalar a, Scalar b) noexcept {
+  return a < b ? a : b;
+}
+#if defined(QUADFTC_ARM_FPV5)
+template <>
+[[nodiscard]] inline float max_of<float>(float a, float b) noexcept {
+  return __builtin_fmaxf(a, b);
+}
+template <>
+[[nodiscard]] inline float min_of<float>(float a, float b) noexcept {
+  return __builtin_fminf(a, b);
+}
+#endif
+
+/// clamp(x, lo, hi) of a finite x with lo <= hi, without branches: min(max(x, lo), hi).
+/// A NaN x gives lo, as clamp, on both forms of max_of.
+template <typename Scalar>
+[[nodiscard]] inline Scalar clamp_branchless(Scalar x, Scalar lo, Scalar hi) noexcept {
+  return min_of(max_of(x, lo), hi);
+}
+
+/// sqrt of x >= 0 (callers select a non-negative argument first): on a hard-float Arm FPU one
+/// VSQRT, without the errno branch std::sqrt keeps for a negative argument.
+template <typename Scalar>
+[[nodiscard]] inline Scalar sqrt_non_negative(Scalar x) noexcept {
+  return std::sqrt(x);
+}
+#if defined(__GNUC__) && defined(__arm__) && defined(__ARM_FP) && (__ARM_FP & 4)
+template <>
+[[nodiscard]] inline float sqrt_non_negative<float>(float x) noexcept {
+  float r;
+  __asm__("vsqrt.f32 %0, %1" : "=t"(r) : "t"(x));
+  return r;
+}
+#endif
+
+}  // namespace detail
+
 }  // namespace quadftc
