@@ -29,12 +29,14 @@
 /// its theta_hat, as freeze_saturated does; the composite law keeps its prediction-error term,
 /// which uses the applied speeds); keep_learning updates anyway.
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <type_traits>
 
 #include "quadftc/backstepping.hpp"
 #include "quadftc/controller.hpp"
+#include "quadftc/detail/compiler.hpp"
 #include "quadftc/detail/law_helpers.hpp"
 #include "quadftc/fault_estimator.hpp"
 #include "quadftc/mixer.hpp"
@@ -137,6 +139,12 @@ struct AdaptiveOptions {
 template <typename Scalar, Estimation E = Estimation::fault_estimator>
 class AdaptiveFtc {
   static constexpr bool kEstimator = E == Estimation::fault_estimator;
+  struct CompositeWeights {
+    Scalar rho = Scalar(0);  ///< of the thrust, roll and pitch rows
+    Scalar yaw = Scalar(0);  ///< of the yaw row
+  };
+  struct NoWeights {};
+  using PredictionWeights = std::conditional_t<kEstimator, CompositeWeights, NoWeights>;
   using EstimatorType = std::conditional_t<kEstimator, FaultEstimator<Scalar>, detail::NoFaultEstimator>;
 
  public:
@@ -155,10 +163,10 @@ class AdaptiveFtc {
               const AdaptiveOptions<Scalar>& options = {}) noexcept
       : law_(vehicle, gains, law_options),
         mixer_(mixer),
-        estimator_(vehicle, mixer, options.estimator),
         max_dt_s_(options.max_dt_s),
         method_(options.method),
-        saturation_(options.saturation) {
+        saturation_(options.saturation),
+        estimator_(vehicle, mixer, options.estimator) {
     const bool mixer_ok = detail::mixer_valid(mixer);
     if (!mixer_ok) mixer_.setZero();
     bool estimator_ok = true;
@@ -180,11 +188,13 @@ class AdaptiveFtc {
     }
     theta_min_ = adaptation.theta_min;
     theta_max_ = adaptation.theta_max;
-    const Scalar sigma_max = sigma_rho_.maxCoeff();
-    prediction_weight_ = sigma_max > Scalar(0) ? options.prediction_rate_per_s / (Scalar(2) * sigma_max) : Scalar(0);
-    const Scalar sigma_kappa_max = sigma_kappa_.maxCoeff();
-    prediction_weight_yaw_ =
-        sigma_kappa_max > Scalar(0) ? options.prediction_rate_per_s / (Scalar(4) * sigma_kappa_max) : Scalar(0);
+    if constexpr (kEstimator) {
+      const Scalar sigma_max = sigma_rho_.maxCoeff();
+      weights_.rho = sigma_max > Scalar(0) ? options.prediction_rate_per_s / (Scalar(2) * sigma_max) : Scalar(0);
+      const Scalar sigma_kappa_max = sigma_kappa_.maxCoeff();
+      weights_.yaw =
+          sigma_kappa_max > Scalar(0) ? options.prediction_rate_per_s / (Scalar(4) * sigma_kappa_max) : Scalar(0);
+    }
     reset();
   }
 
@@ -251,6 +261,110 @@ class AdaptiveFtc {
   [[nodiscard]] Status adapt(const LawOutput<Scalar>& out, const AllocationT& allocation, Scalar dt_s) noexcept {
     if (status_ != Status::ok) return Status::bad_params;  // invalid configuration: nothing adapts
     if (!(dt_s > Scalar(0) && dt_s <= max_dt_s_)) return Status::bad_dt;  // NaN fails too
+    if (composite()) return adapt_general(out, allocation, dt_s);
+    return adapt_gradient(out, allocation, dt_s);
+  }
+
+  /// Estimates back to the healthy value (clamped into Theta), hysteresis sign forgotten.
+  void reset() noexcept {
+    const Scalar healthy = clamp(Scalar(0), theta_min_, theta_max_);
+    theta_rho_hat_.setConstant(healthy);
+    theta_kappa_hat_.setConstant(healthy);
+    update_effectiveness();
+    law_.reset();
+    estimator_.reset();
+  }
+
+  /// Estimates of the thrust- and torque-coefficient faults (the paper's theta_alpha_hat,
+  /// theta_beta_hat).
+  [[nodiscard]] const Vec& theta_rho_hat() const noexcept { return theta_rho_hat_; }
+  [[nodiscard]] const Vec& theta_kappa_hat() const noexcept { return theta_kappa_hat_; }
+
+  /// V of docs/design.md §5 for a computed output (no estimation-error terms).
+  [[nodiscard]] Scalar lyapunov(const LawOutput<Scalar>& out) const noexcept { return law_.lyapunov(out); }
+
+  /// V_a = V + sum theta_tilde^2 / (2 sigma) with the true faults supplied (analysis only);
+  /// estimates with sigma = 0 do not adapt and contribute nothing.
+  /// @note Section 3 of the paper; docs/design.md §6.
+  [[nodiscard]] Scalar lyapunov(const LawOutput<Scalar>& out, const Vec& theta_rho, const Vec& theta_kappa) const noexcept {
+    Scalar v = law_.lyapunov(out);
+    for (int s = 0; s < 4; ++s) {
+      const Scalar er = theta_rho_hat_(s) - theta_rho(s);
+      const Scalar ek = theta_kappa_hat_(s) - theta_kappa(s);
+      if (sigma_rho_(s) > Scalar(0)) v += Scalar(0.5) * er * er / sigma_rho_(s);
+      if (!coupled() && sigma_kappa_(s) > Scalar(0)) v += Scalar(0.5) * ek * ek / sigma_kappa_(s);
+    }
+    return v;
+  }
+
+  /// bad_params when the configuration (this controller's or its law's) was refused.
+  [[nodiscard]] Status status() const noexcept { return status_; }
+  [[nodiscard]] const BacksteppingLaw<Scalar>& law() const noexcept { return law_; }
+  [[nodiscard]] const Mat4<Scalar>& healthy_effectiveness() const noexcept { return mixer_; }
+  [[nodiscard]] Scalar theta_min() const noexcept { return theta_min_; }
+  [[nodiscard]] Scalar theta_max() const noexcept { return theta_max_; }
+
+ private:
+  /// The gradient law of eqs. (29)-(30) at its arithmetic: per rotor s the regressors
+  /// (z_A^T g2A M1[:, s]) Omega_bar_s and z_B g2B M2[s] Omega_bar_s once, the tracking term of a
+  /// held (saturated) rotor selected to 0, and the sampled projection clamp(theta + dt rate,
+  /// theta_min, theta_max) as a max/min pair (projection.hpp, projected_step). The finiteness
+  /// test of projected_step is done once, on the sum of the eight rates (non-finite when any
+  /// rate is, or when finite rates overflow the sum): then adapt_general, which tests each
+  /// component, decides. Same results and status bits as adapt_general for the gradient
+  /// method (docs/design.md §6).
+  template <typename AllocationT>
+  [[nodiscard]] Status adapt_gradient(const LawOutput<Scalar>& out, const AllocationT& allocation,
+                                      Scalar dt_s) noexcept {
+    const Scalar zg0 = out.z(0) * out.g2(0);
+    const Scalar zg1 = out.z(1) * out.g2(1);
+    const Scalar zg2 = out.z(2) * out.g2(2);
+    const Scalar zg3 = out.z(3) * out.g2(3);
+    const unsigned held =
+        saturation_ != SaturationPolicy::keep_learning ? static_cast<unsigned>(allocation.saturated) & 0xFu : 0u;
+    const Scalar lo = theta_min_;
+    const Scalar hi = theta_max_;
+    Scalar rate_rho[4];
+    Scalar rate_kappa[4];
+    QUADFTC_UNROLL4
+    for (int s = 0; s < 4; ++s) {
+      const bool hold = ((held >> static_cast<unsigned>(s)) & 1u) != 0u;
+      const Scalar w = allocation.omega_sq(s);
+      const Scalar reg_rho = zg0 * mixer_(0, s) + zg1 * mixer_(1, s) + zg2 * mixer_(2, s);
+      const Scalar reg_kappa = zg3 * mixer_(3, s);
+      const Scalar track_rho = hold ? Scalar(0) : reg_rho * w;
+      const Scalar track_kappa = hold ? Scalar(0) : reg_kappa * w;
+      rate_rho[s] = -(sigma_rho_(s) * track_rho);
+      rate_kappa[s] = -(sigma_kappa_(s) * track_kappa);
+    }
+    const Scalar total = ((rate_rho[0] + rate_rho[1]) + (rate_rho[2] + rate_rho[3])) +
+                         ((rate_kappa[0] + rate_kappa[1]) + (rate_kappa[2] + rate_kappa[3]));
+    if (!std::isfinite(total)) return adapt_general(out, allocation, dt_s);
+    Vec next_rho;
+    Vec next_kappa;
+    QUADFTC_UNROLL4
+    for (int s = 0; s < 4; ++s) {
+      next_rho(s) = detail::clamp_branchless(theta_rho_hat_(s) + dt_s * rate_rho[s], lo, hi);
+      next_kappa(s) = detail::clamp_branchless(theta_kappa_hat_(s) + dt_s * rate_kappa[s], lo, hi);
+    }
+    Status st = held != 0u ? Status::adaptation_frozen : Status::ok;
+    // Flag only the upper bound (as adapt_general): next <= hi, so max >= hi means one is on it.
+    const Scalar top = detail::max_of(detail::max_of(detail::max_of(next_rho(0), next_rho(1)),
+                                                             detail::max_of(next_rho(2), next_rho(3))),
+                                          detail::max_of(detail::max_of(next_kappa(0), next_kappa(1)),
+                                                             detail::max_of(next_kappa(2), next_kappa(3))));
+    if (top >= hi) st |= Status::estimate_on_bound;
+    if (next_rho != theta_rho_hat_ || next_kappa != theta_kappa_hat_) {
+      theta_rho_hat_ = next_rho;
+      theta_kappa_hat_ = next_kappa;
+      update_effectiveness();
+    }
+    return st;
+  }
+
+  template <typename AllocationT>
+  QUADFTC_NOINLINE Status adapt_general(const LawOutput<Scalar>& out, const AllocationT& allocation,
+                                        Scalar dt_s) noexcept {
     const Vec omega_sq = allocation.omega_sq;
     // z^T g2 M, column by column: thrust/roll/pitch rows for rho, yaw row for kappa.
     const Vec zg = out.z.cwiseProduct(out.g2);
@@ -296,46 +410,7 @@ class AdaptiveFtc {
     return st;
   }
 
-  /// Estimates back to the healthy value (clamped into Theta), hysteresis sign forgotten.
-  void reset() noexcept {
-    const Scalar healthy = clamp(Scalar(0), theta_min_, theta_max_);
-    theta_rho_hat_.setConstant(healthy);
-    theta_kappa_hat_.setConstant(healthy);
-    update_effectiveness();
-    law_.reset();
-    estimator_.reset();
-  }
 
-  /// Estimates of the thrust- and torque-coefficient faults (the paper's theta_alpha_hat,
-  /// theta_beta_hat).
-  [[nodiscard]] const Vec& theta_rho_hat() const noexcept { return theta_rho_hat_; }
-  [[nodiscard]] const Vec& theta_kappa_hat() const noexcept { return theta_kappa_hat_; }
-
-  /// V of docs/design.md §5 for a computed output (no estimation-error terms).
-  [[nodiscard]] Scalar lyapunov(const LawOutput<Scalar>& out) const noexcept { return law_.lyapunov(out); }
-
-  /// V_a = V + sum theta_tilde^2 / (2 sigma) with the true faults supplied (analysis only);
-  /// estimates with sigma = 0 do not adapt and contribute nothing.
-  /// @note Section 3 of the paper; docs/design.md §6.
-  [[nodiscard]] Scalar lyapunov(const LawOutput<Scalar>& out, const Vec& theta_rho, const Vec& theta_kappa) const noexcept {
-    Scalar v = law_.lyapunov(out);
-    for (int s = 0; s < 4; ++s) {
-      const Scalar er = theta_rho_hat_(s) - theta_rho(s);
-      const Scalar ek = theta_kappa_hat_(s) - theta_kappa(s);
-      if (sigma_rho_(s) > Scalar(0)) v += Scalar(0.5) * er * er / sigma_rho_(s);
-      if (!coupled() && sigma_kappa_(s) > Scalar(0)) v += Scalar(0.5) * ek * ek / sigma_kappa_(s);
-    }
-    return v;
-  }
-
-  /// bad_params when the configuration (this controller's or its law's) was refused.
-  [[nodiscard]] Status status() const noexcept { return status_; }
-  [[nodiscard]] const BacksteppingLaw<Scalar>& law() const noexcept { return law_; }
-  [[nodiscard]] const Mat4<Scalar>& healthy_effectiveness() const noexcept { return mixer_; }
-  [[nodiscard]] Scalar theta_min() const noexcept { return theta_min_; }
-  [[nodiscard]] Scalar theta_max() const noexcept { return theta_max_; }
-
- private:
   /// Composite: adds the gradient of the estimator's filtered prediction error to the rates.
   void add_prediction_gradient(unsigned saturated, Vec& rate_rho, Vec& rate_kappa) const noexcept {
     // Gradient of 1/2 sum_i w_i e_i^2, e = (y_f - h(theta_hat)) / ref (docs/theory.md §11.6).
@@ -350,8 +425,8 @@ class AdaptiveFtc {
       Scalar acc = c * mixer_(0, s) * wf(s) / estimator_.row_reference()(0) * e(0);
       for (int i = 1; i < 3; ++i) acc += mixer_(i, s) * wf(s) / estimator_.row_reference()(i) * e(i);
       const Scalar yaw = mixer_(3, s) * wf(s) / estimator_.row_reference()(3) * e(3);
-      g_rho(s) = prediction_weight_ * (coupled() ? acc + yaw : acc);
-      g_kappa(s) = coupled() ? g_rho(s) : prediction_weight_yaw_ * yaw;
+      g_rho(s) = weights_.rho * (coupled() ? acc + yaw : acc);
+      g_kappa(s) = coupled() ? g_rho(s) : weights_.yaw * yaw;
     }
     rate_rho -= sigma_rho_.cwiseProduct(g_rho);
     rate_kappa -= (coupled() ? sigma_rho_ : sigma_kappa_).cwiseProduct(g_kappa);
@@ -378,12 +453,13 @@ class AdaptiveFtc {
   Vec sigma_kappa_ = Vec::Zero();
   Scalar theta_min_{};
   Scalar theta_max_{};
-  EstimatorType estimator_;
   Scalar max_dt_s_;
   AdaptationMethod method_;
   SaturationPolicy saturation_;
-  Scalar prediction_weight_ = Scalar(0);
-  Scalar prediction_weight_yaw_ = Scalar(0);
+  // Composite only: the estimator and the weights of its prediction error (docs/theory.md
+  // §11.6). With Estimation::none both are empty and sit in the padding of the bytes above.
+  EstimatorType estimator_;
+  PredictionWeights weights_{};
   Status status_ = Status::ok;
 };
 
