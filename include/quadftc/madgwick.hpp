@@ -291,7 +291,7 @@ class Madgwick {
     if (na >= kMinNormSq && na <= kMaxNormSq) {
       // Normalised accel; in NED its sign is flipped, which turns the (0, 0, -1)
       // reference into the report's (0, 0, 1) form with the same gradient.
-      const Scalar ka = gravity_sign_ / std::sqrt(na);
+      const Scalar ka = gravity_sign_ / detail::sqrt_non_negative(na);  // na in range
       const Scalar x2 = x + x, y2 = y + y, z2 = z + z;
       // Third row of R(q) = R(q)^T e3, the predicted gravity direction in the body.
       const Scalar r31 = x2 * z - y2 * w;
@@ -306,7 +306,7 @@ class Madgwick {
       if constexpr (kUseMag) {
         const Scalar nm = mag.squaredNorm();
         if (nm >= kMinNormSq && nm <= kMaxNormSq) {
-          const Scalar km = Scalar(1) / std::sqrt(nm);
+          const Scalar km = Scalar(1) / detail::sqrt_non_negative(nm);  // nm in range
           const Scalar mx = km * mag.x(), my = km * mag.y(), mz = km * mag.z();
           const Scalar r11 = Scalar(1) - y2 * y - z2 * z;
           const Scalar r12 = x2 * y - z2 * w;
@@ -321,7 +321,7 @@ class Madgwick {
           const Scalar bz = r31 * mx + r32 * my + r33 * mz;
           const Scalar horizontal_sq = ex * ex + ey * ey;
           if (horizontal_sq >= kMinHorizontalSq) {
-            const Scalar bx = std::sqrt(horizontal_sq);
+            const Scalar bx = detail::sqrt_non_negative(horizontal_sq);  // >= kMinHorizontalSq
             // f_b = R(q)^T b - m = b_x R row 1 + b_z R row 3 - m.
             const Scalar f4 = bx * r11 + bz * r31 - mx;
             const Scalar f5 = bx * r12 + bz * r32 - my;
@@ -354,7 +354,7 @@ class Madgwick {
       }
       const Scalar ng = gw * gw + gx * gx + gy * gy + gz * gz;
       if (ng > std::numeric_limits<Scalar>::min()) {  // zero at the exact optimum
-        const Scalar k = params_.beta * dt / std::sqrt(ng);
+        const Scalar k = params_.beta * dt / detail::sqrt_non_negative(ng);  // ng > 0
         nw -= k * gw;
         nx -= k * gx;
         ny -= k * gy;
@@ -372,7 +372,7 @@ class Madgwick {
     // gyro can make this non-finite (NaN/inf, or so large that dt * omega overflows).
     const Scalar nq = nw * nw + nx * nx + ny * ny + nz * nz;
     if (!(nq >= kMinNormSq && nq <= kMaxNormSq)) return status | Status::gyro_rejected;
-    const Scalar kq = Scalar(1) / std::sqrt(nq);
+    const Scalar kq = Scalar(1) / detail::sqrt_non_negative(nq);  // nq in range
     q_ = Quat<Scalar>(kq * nw, kq * nx, kq * ny, kq * nz);
     return status;
   }

@@ -30,7 +30,6 @@
 #include <cstdint>
 #include <limits>
 
-#include "quadftc/detail/compiler.hpp"
 #include "quadftc/params.hpp"
 #include "quadftc/presets.hpp"  // kept for callers that reach the presets through this header
 #include "quadftc/status.hpp"

@@ -84,6 +84,15 @@ template <>
 }
 #endif
 
+/// True when every coefficient of a fixed-size vector is finite, without a branch per
+/// coefficient: x - x is 0 for a finite x and NaN otherwise, and a sum with a NaN is NaN.
+template <typename Scalar, int N>
+[[nodiscard]] inline bool all_finite_sum(const Eigen::Matrix<Scalar, N, 1>& x) noexcept {
+  Scalar acc = x(0) - x(0);
+  for (int i = 1; i < N; ++i) acc += x(i) - x(i);
+  return acc == Scalar(0);
+}
+
 /// clamp(x, lo, hi) of a finite x with lo <= hi, without branches: min(max(x, lo), hi).
 /// A NaN x gives lo, as clamp, on both forms of max_of.
 template <typename Scalar>

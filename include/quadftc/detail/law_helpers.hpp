@@ -28,11 +28,12 @@ template <typename Scalar>
 [[nodiscard]] inline Quat<Scalar> sanitize_attitude(const Quat<Scalar>& q, const Quat<Scalar>& fallback, Status flag,
                                                     Status& status) noexcept {
   const Scalar n2 = q.squaredNorm();
+  if (n2 == Scalar(1)) return q;  // exactly unit (the identity setpoint): q / 1 is q
   if (!std::isfinite(n2) || n2 < Scalar(1e-6)) {
     status |= flag;
     return fallback;
   }
-  const Scalar n = std::sqrt(n2);
+  const Scalar n = sqrt_non_negative(n2);  // n2 finite and >= 1e-6 here
   if (std::abs(n - Scalar(1)) > unit_norm_tolerance<Scalar>()) status |= flag;
   return Quat<Scalar>(q.coeffs() / n);
 }
@@ -98,7 +99,7 @@ template <typename Scalar>
 /// when z is.
 template <typename Scalar>
 inline void hover_if_non_finite(LawOutput<Scalar>& out, Scalar mass_kg, Scalar gravity_mps2, Status& status) noexcept {
-  if (all_finite(out.wrench) && all_finite(out.z)) return;
+  if (all_finite_sum(out.wrench) && all_finite_sum(out.z)) return;
   status |= Status::bad_state;
   out.wrench << mass_kg * gravity_mps2, Scalar(0), Scalar(0), Scalar(0);
   out.z.setZero();
