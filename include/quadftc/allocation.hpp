@@ -242,13 +242,12 @@ struct RankOnePieces {
                            ///< the other members are meaningful only when true
 };
 
-/// Smallest entry (branch-free selects); NaN entries make it NaN or skip, so callers test
-/// `min4(x) > t`, which a NaN entry can only fail through the finiteness test of the result.
+/// Smallest entry (detail::min_of: VMINNM on FPv5, selects elsewhere); NaN entries make it
+/// NaN or are skipped, so callers test `min4(x) > t`, which a NaN entry can only fail
+/// through the finiteness test of the result.
 template <typename Scalar>
 [[nodiscard]] inline Scalar min4(const Vec4<Scalar>& x) noexcept {
-  const Scalar a = x(0) < x(1) ? x(0) : x(1);
-  const Scalar b = x(2) < x(3) ? x(2) : x(3);
-  return a < b ? a : b;
+  return min_of(min_of(x(0), x(1)), min_of(x(2), x(3)));
 }
 
 template <typename Scalar>
@@ -316,11 +315,15 @@ template <typename Scalar>
     const Mat4<Scalar>& b, const MixerInverse<Scalar>& m, const Vec4<Scalar>& alpha, const Vec4<Scalar>& beta,
     const Vec4<Scalar>& w, Scalar threshold = default_rank_one_threshold<Scalar>()) noexcept {
   const detail::RankOnePieces<Scalar> p = detail::rank_one_pieces(m, alpha, beta, threshold);
+  // One result object for both paths: the fast path writes it once, the LU path overwrites it
+  // (no copy between two return slots).
+  SolveResult<Scalar> r{Vec4<Scalar>::Zero(), Status::ok};
   if (p.regular) {
-    const Vec4<Scalar> x = detail::apply_rank_one(m, p, w);
-    if (detail::finite4(x)) return {x, Status::ok};
+    r.omega_sq = detail::apply_rank_one(m, p, w);
+    if (detail::finite4(r.omega_sq)) return r;
   }
-  return solve_rank_one_fallback(b, w);
+  r = solve_rank_one_fallback(b, w);
+  return r;
 }
 
 /// Which demand gives way first when the rotor limits cannot meet all of w.
@@ -558,6 +561,11 @@ class Allocator {
  private:
   /// w with every non-finite entry replaced by 0 (Status::bad_demand).
   [[nodiscard]] static Vec4<Scalar> finite_demand(const Vec4<Scalar>& w, Status& status) noexcept {
+    if (detail::all_finite_sum(w)) return w;  // the common case, one test
+    return finite_demand_replaced(w, status);
+  }
+  [[nodiscard]] QUADFTC_COLD static Vec4<Scalar> finite_demand_replaced(const Vec4<Scalar>& w,
+                                                                       Status& status) noexcept {
     Vec4<Scalar> demand;
     for (int i = 0; i < 4; ++i) {
       const bool finite = std::isfinite(w(i));
@@ -653,8 +661,9 @@ class Allocator {
     return clip_and_report(b_used, l1, demand, outside ? fit(thrust, split) : exact, outside, status);
   }
 
-  /// Clip to the range; unallocated demand; saturated rotors; which axes fell short.
-  [[nodiscard]] Allocation<Scalar> clip_and_report(const Mat4<Scalar>& b_used, const Vec4<Scalar>& l1,
+  /// Clip to the range; unallocated demand; saturated rotors; which axes fell short. Out of
+  /// line: every path of allocate ends here (code size, docs/benchmarks.md).
+  [[nodiscard]] QUADFTC_NOINLINE Allocation<Scalar> clip_and_report(const Mat4<Scalar>& b_used, const Vec4<Scalar>& l1,
                                                    const Vec4<Scalar>& demand, const Vec4<Scalar>& fitted,
                                                    bool outside, Status status) const noexcept {
     const Scalar lo = params_.omega_sq_min;
@@ -664,9 +673,7 @@ class Allocator {
     for (int i = 0; i < 4; ++i) out.omega_sq(i) = clamp(fitted(i), lo, hi);
     out.unallocated = demand - b_used * out.omega_sq;
     // A B so large that B omega_sq overflows the scalar: report the whole demand as missing.
-    for (int i = 0; i < 4; ++i) {
-      if (!std::isfinite(out.unallocated(i))) out.unallocated(i) = demand(i);
-    }
+    if (!detail::all_finite_sum(out.unallocated)) replace_overflowed(out.unallocated, demand);
     // Flags: the exact solution left the range; axes whose demand was not met.
     out.saturated = 0u;
     if (outside) {
@@ -688,6 +695,12 @@ class Allocator {
     return out;
   }
 
+  QUADFTC_COLD static void replace_overflowed(Vec4<Scalar>& unallocated, const Vec4<Scalar>& demand) noexcept {
+    for (int i = 0; i < 4; ++i) {
+      if (!std::isfinite(unallocated(i))) unallocated(i) = demand(i);
+    }
+  }
+
   /// Scale |U| and |tau_psi|, and (tau_phi, tau_theta) jointly, down to twice what the rotor
   /// range can give on that axis (sum_s |B_is| max). Beyond that the demand is infeasible
   /// anyway, and the fitted command depends only on the direction of the roll/pitch and
@@ -699,6 +712,13 @@ class Allocator {
     Vec4<Scalar> out = w;
     out(0) = clamp(w(0), -cap(0), cap(0));
     out(3) = clamp(w(3), -cap(3), cap(3));
+    // The common case: roll and pitch within their caps, nothing to scale (w / 1 is w).
+    if (!(std::abs(w(1)) > cap(1)) && !(std::abs(w(2)) > cap(2))) return out;
+    scale_roll_pitch(cap, w, out);
+    return out;
+  }
+  QUADFTC_COLD static void scale_roll_pitch(const Vec4<Scalar>& cap, const Vec4<Scalar>& w,
+                                            Vec4<Scalar>& out) noexcept {
     Scalar over = Scalar(1);
     for (int i = 1; i < 3; ++i) {
       const bool big = std::abs(w(i)) > cap(i);
@@ -707,7 +727,6 @@ class Allocator {
     }
     out(1) = w(1) / over;
     out(2) = w(2) / over;
-    return out;
   }
 
   /// The priority sequence; returns the squared speeds before the final clip.
