@@ -670,7 +670,8 @@ class Allocator {
     const Scalar hi = params_.omega_sq_max;
     const Scalar speed_tol = speed_tolerance();
     Allocation<Scalar> out;
-    for (int i = 0; i < 4; ++i) out.omega_sq(i) = clamp(fitted(i), lo, hi);
+    // Branch-free clamp (VMAXNM/VMINNM on FPv5); a NaN entry gives lo, as clamp.
+    for (int i = 0; i < 4; ++i) out.omega_sq(i) = detail::clamp_branchless(fitted(i), lo, hi);
     out.unallocated = demand - b_used * out.omega_sq;
     // A B so large that B omega_sq overflows the scalar: report the whole demand as missing.
     if (!detail::all_finite_sum(out.unallocated)) replace_overflowed(out.unallocated, demand);
