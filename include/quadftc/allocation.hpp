@@ -696,6 +696,7 @@ class Allocator {
     return out;
   }
 
+  // cppcheck-suppress constParameter ; Eigen is not on cppcheck's path: unallocated(i) = ... writes
   QUADFTC_COLD static void replace_overflowed(Vec4<Scalar>& unallocated, const Vec4<Scalar>& demand) noexcept {
     for (int i = 0; i < 4; ++i) {
       if (!std::isfinite(unallocated(i))) unallocated(i) = demand(i);
@@ -718,8 +719,8 @@ class Allocator {
     scale_roll_pitch(cap, w, out);
     return out;
   }
-  QUADFTC_COLD static void scale_roll_pitch(const Vec4<Scalar>& cap, const Vec4<Scalar>& w,
-                                            Vec4<Scalar>& out) noexcept {
+  // cppcheck-suppress constParameter ; Eigen is not on cppcheck's path: out(1) = ... writes
+  QUADFTC_COLD static void scale_roll_pitch(const Vec4<Scalar>& cap, const Vec4<Scalar>& w, Vec4<Scalar>& out) noexcept {
     Scalar over = Scalar(1);
     for (int i = 1; i < 3; ++i) {
       const bool big = std::abs(w(i)) > cap(i);
