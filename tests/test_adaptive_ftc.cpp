@@ -272,6 +272,20 @@ TYPED_TEST(AdaptiveFtcTest, WithoutTheEstimatorTheGradientLawIsUnchanged) {
   EXPECT_EQ(ao.validate(true), quadftc::AdaptiveOptionsField::none);
   EXPECT_EQ(composite.theta_rho_hat(), Vec4<S>::Zero());
   EXPECT_EQ(AdaptiveFtc<S>(this->vehicle, quadftc::presets::tuned_gains<S>(), a, this->M, o, ao).status(), Status::ok);
+
+  // The default method, automatic: the composite law where the estimator is built in, the
+  // paper's gradient law where it is not; both builds accept it.
+  const AdaptiveOptions<S> defaults{};
+  EXPECT_EQ(defaults.method, quadftc::AdaptationMethod::automatic);
+  EXPECT_EQ(defaults.validate(false), quadftc::AdaptiveOptionsField::none);
+  const AdaptiveFtc<S> full(this->vehicle, quadftc::presets::tuned_gains<S>(), a, this->M, o);
+  const Paper paper(this->vehicle, quadftc::presets::tuned_gains<S>(), a, this->M, o);
+  EXPECT_EQ(full.status(), Status::ok);
+  EXPECT_EQ(paper.status(), Status::ok);
+  EXPECT_EQ(full.method(), quadftc::AdaptationMethod::composite);
+  EXPECT_TRUE(full.composite());
+  EXPECT_EQ(paper.method(), quadftc::AdaptationMethod::gradient);
+  EXPECT_FALSE(paper.composite());
 }
 
 TYPED_TEST(AdaptiveFtcTest, BadInputAndParameters) {

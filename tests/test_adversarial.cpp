@@ -100,6 +100,16 @@ struct Adaptive {
   static auto make() { return quadftc::sim::make_adaptive<S>(false, false); }
   static constexpr const char* name = "adaptive";
 };
+/// The library's default adaptive law (AdaptationMethod::automatic: composite, since
+/// AdaptiveFtc<S> carries the fault estimator).
+struct Composite {
+  static auto make() {
+    const auto v = quadftc::presets::paper_testbed<S>();
+    return quadftc::AdaptiveFtc<S>(v, quadftc::presets::tuned_gains<S>(), quadftc::presets::tuned_adaptation<S>(),
+                                   quadftc::plus_mixer<S>(v), quadftc::sim::law_options<S>(false));
+  }
+  static constexpr const char* name = "composite";
+};
 struct Pid {
   static auto make() {
     const auto v = quadftc::presets::paper_testbed<S>();
@@ -144,7 +154,7 @@ class Adversarial : public ::testing::Test {
   }
 };
 
-using Laws = ::testing::Types<Adaptive, Nominal, Pid>;
+using Laws = ::testing::Types<Adaptive, Composite, Nominal, Pid>;
 TYPED_TEST_SUITE(Adversarial, Laws, );
 
 TYPED_TEST(Adversarial, HeldImuSamplesFor10To100Ms) {
@@ -179,7 +189,7 @@ TYPED_TEST(Adversarial, GyroSaturatedAtTwoThousandDegPerSecond) {
   // undisturbed final tilt. Measured values: docs/reliability.md.
   constexpr S kWindow = S(12);
   constexpr S kBandFrom = kEventTime + kWindow - S(5);
-  const bool adaptive = std::string(TypeParam::name) == "adaptive";
+  const bool adaptive = std::string(TypeParam::name) == "adaptive" || std::string(TypeParam::name) == "composite";
   const bool nominal = std::string(TypeParam::name) == "nominal";
   S ref = S(0);
   if (nominal) {

@@ -53,11 +53,13 @@ namespace quadftc {
 /// method this is freeze_saturated.
 enum class SaturationPolicy : std::uint8_t { freeze_saturated, keep_learning, prediction_only };
 
-/// gradient: the paper's tracking-error law, eqs. (29)-(30) (the default). composite: that law plus the
+/// gradient: the paper's tracking-error law, eqs. (29)-(30). composite: that law plus the
 /// gradient of the estimator's filtered prediction error, with the faults coupled
 /// (theta_kappa_hat = theta_rho_hat) when the estimator's model is coupled, and the
-/// estimated torque bias fed forward (docs/theory.md §11.6).
-enum class AdaptationMethod : std::uint8_t { gradient, composite };
+/// estimated torque bias fed forward (docs/theory.md §11.6). automatic (the default): the
+/// composite law when the controller carries the estimator (AdaptiveFtc<Scalar>), the
+/// gradient law when it does not (PaperAdaptiveFtc<Scalar>); AdaptiveFtc::method() says which.
+enum class AdaptationMethod : std::uint8_t { gradient, composite, automatic };
 
 /// Fields of AdaptiveOptions, for AdaptiveOptions::validate().
 enum class AdaptiveOptionsField : std::uint8_t {
@@ -76,10 +78,8 @@ struct is_field_set<AdaptiveOptionsField> : std::true_type {};
 /// Options of the adaptation that are not gains.
 template <typename Scalar>
 struct AdaptiveOptions {
-  /// gradient by default: after a gyro-clipping tumble (test_adversarial, kicks of 40-80 rad/s)
-  /// the composite law does not recover yet (docs/reproduction.md); the desktop tools fly
-  /// `adaptive` as composite and `adaptive-gradient` as this default.
-  AdaptationMethod method = AdaptationMethod::gradient;
+  /// automatic: composite with the estimator, gradient without (AdaptationMethod).
+  AdaptationMethod method = AdaptationMethod::automatic;
   SaturationPolicy saturation = SaturationPolicy::prediction_only;
   /// Composite: rate of the slowest prediction-error mode at hover [1/s] (docs/theory.md §11.6).
   Scalar prediction_rate_per_s = Scalar(20);
@@ -94,21 +94,22 @@ struct AdaptiveOptions {
   /// prediction_rate_per_s finite and >= 0, estimator valid (FaultEstimatorParams::validate()
   /// names which of its fields are wrong; the FaultEstimator built from them refuses too).
   /// with_estimator = false (an AdaptiveFtc built with Estimation::none): the estimator's
-  /// parameters are not used and not checked, and method must be gradient.
+  /// parameters are not used and not checked, and method must not be composite.
   [[nodiscard]] constexpr AdaptiveOptionsField validate(bool with_estimator = true) const noexcept {
     AdaptiveOptionsField e = AdaptiveOptionsField::none;
     e |= detail::flag_unless(saturation == SaturationPolicy::freeze_saturated ||
                                  saturation == SaturationPolicy::keep_learning ||
                                  saturation == SaturationPolicy::prediction_only,
                              AdaptiveOptionsField::saturation);
-    e |= detail::flag_unless(method == AdaptationMethod::gradient || method == AdaptationMethod::composite,
+    e |= detail::flag_unless(method == AdaptationMethod::gradient || method == AdaptationMethod::composite ||
+                                 method == AdaptationMethod::automatic,
                              AdaptiveOptionsField::method);
     e |= detail::flag_unless(detail::is_positive(max_dt_s), AdaptiveOptionsField::max_dt_s);
     e |= detail::flag_unless(detail::is_non_negative(prediction_rate_per_s), AdaptiveOptionsField::prediction_rate_per_s);
     if (with_estimator) {
       e |= detail::flag_unless(is_valid(estimator.validate()), AdaptiveOptionsField::estimator);
     } else {
-      e |= detail::flag_unless(method == AdaptationMethod::gradient, AdaptiveOptionsField::method);
+      e |= detail::flag_unless(method != AdaptationMethod::composite, AdaptiveOptionsField::method);
     }
     return e;
   }
@@ -164,7 +165,7 @@ class AdaptiveFtc {
       : law_(vehicle, gains, law_options),
         mixer_(mixer),
         max_dt_s_(options.max_dt_s),
-        method_(options.method),
+        method_(resolved(options.method)),
         saturation_(options.saturation),
         estimator_(vehicle, mixer, options.estimator) {
     const bool mixer_ok = detail::mixer_valid(mixer);
@@ -175,7 +176,7 @@ class AdaptiveFtc {
         law_.status() != Status::ok || !estimator_ok) {
       const AdaptiveOptions<Scalar> defaults{};
       max_dt_s_ = defaults.max_dt_s;
-      method_ = defaults.method;
+      method_ = resolved(defaults.method);
       saturation_ = defaults.saturation;
       status_ = Status::bad_params;
       reset();
@@ -221,6 +222,8 @@ class AdaptiveFtc {
   }
   /// The composite method (always false with Estimation::none).
   [[nodiscard]] bool composite() const noexcept { return kEstimator && method_ == AdaptationMethod::composite; }
+  /// The method in use: gradient or composite (automatic resolved, AdaptationMethod).
+  [[nodiscard]] AdaptationMethod method() const noexcept { return method_; }
   /// Composite with a coupled estimator that has data (observe() called): one fault per rotor,
   /// theta_kappa_hat = theta_rho_hat. Without data the composite law is the paper's.
   [[nodiscard]] bool coupled() const noexcept {
@@ -305,6 +308,11 @@ class AdaptiveFtc {
   [[nodiscard]] Scalar theta_max() const noexcept { return theta_max_; }
 
  private:
+  // automatic -> composite with the estimator, gradient without (AdaptationMethod).
+  static constexpr AdaptationMethod resolved(AdaptationMethod m) noexcept {
+    if (m != AdaptationMethod::automatic) return m;
+    return kEstimator ? AdaptationMethod::composite : AdaptationMethod::gradient;
+  }
   /// The gradient law of eqs. (29)-(30) at its arithmetic: per rotor s the regressors
   /// (z_A^T g2A M1[:, s]) Omega_bar_s and z_B g2B M2[s] Omega_bar_s once, the tracking term of a
   /// held (saturated) rotor selected to 0, and the sampled projection clamp(theta + dt rate,
