@@ -8,6 +8,7 @@
 #include "quadftc/allocation.hpp"
 #include "quadftc/attitude_loop.hpp"
 #include "quadftc/backstepping.hpp"
+#include "quadftc/fault_estimator.hpp"
 #include "quadftc/indi.hpp"
 #include "quadftc/madgwick.hpp"
 #include "quadftc/mixer.hpp"
@@ -269,6 +270,15 @@ QK_DEFINE(indi_filters) {
   sink = indi_gyro_filter.derivative.sum() + indi_actuator_filter.value.sum();
 }
 
+// The fault estimator alone (FaultEstimator::update, coupled model, default settings): the
+// near-hover IMU samples with the allocation's squared speeds, 1 kHz.
+quadftc::FaultEstimator<float> fault_estimator(vehicle, mixer);
+QK_DEFINE(fault_estimator) {
+  sink = static_cast<float>(quadftc::bits(
+      fault_estimator.update(samples.hover_gyro[i], samples.hover_accel[i], samples.allocation[i].omega_sq, 0.001f)));
+  consume(fault_estimator.report().theta);
+}
+
 StateSizes full_step_state_bytes() noexcept {
   return StateSizes{sizeof(FullStep), sizeof(full.filter()), sizeof(full.controller()), sizeof(full.allocator()),
                     sizeof(full.rotor_output())};
@@ -294,6 +304,7 @@ const Kernel kernel_table[] = {
     QK_ENTRY_STATE(full_step_paper, sizeof(paper)),
     QK_ENTRY_STATE(full_step, sizeof(full)),
     QK_ENTRY_STATE(indi_step, sizeof(indi)),
+    QK_ENTRY_STATE(fault_estimator, sizeof(fault_estimator)),
     QK_ENTRY(indi_filters),
 };
 }  // namespace

@@ -28,6 +28,8 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
+#include <type_traits>
 
 #include "quadftc/mixer.hpp"
 #include "quadftc/params.hpp"
@@ -479,11 +481,17 @@ class FaultEstimator {
       settle_left_s_ = Scalar(4) / (params_.filter_damping * Scalar(2) * Constants<Scalar>::pi() * params_.filter_natural_hz);
     } else {
       if (measured == nullptr) input_prev_.template segment<4>(kChanSpeed) = interval_start.cwiseAbs2();
-      const ChanVec sum = u + input_prev_;
-      const ChanVec x = filt_;
-      filt_ = ad11_ * x + ad12_ * filt_rate_ + bd1_ * sum;
-      filt_rate_ = ad21_ * x + ad22_ * filt_rate_ + bd2_ * sum;
-      input_prev_ = u;
+      // One loop over the channels, the coefficients in locals (the stores to the channels
+      // would otherwise reload them every channel).
+      const Scalar a11 = ad11_, a12 = ad12_, a21 = ad21_, a22 = ad22_, b1 = bd1_, b2 = bd2_;
+      for (int c = 0; c < kChannels; ++c) {
+        const Scalar sum = u(c) + input_prev_(c);
+        const Scalar x = filt_(c);
+        const Scalar rate = filt_rate_(c);
+        filt_(c) = a11 * x + a12 * rate + b1 * sum;
+        filt_rate_(c) = a21 * x + a22 * rate + b2 * sum;
+        input_prev_(c) = u(c);
+      }
     }
     if (settle_left_s_ > Scalar(0)) {
       settle_left_s_ -= dt_s;
@@ -516,69 +524,174 @@ class FaultEstimator {
     }
   }
 
-  // Row `row` of the normalised model at the current p: Jacobian and innovation (y - h) / ref.
-  void model_row(int row, const Vec& y, ParamVec& hrow, Scalar& innovation) const noexcept {
-    const Vec wf = filtered_omega_sq();
-    const Vec eta_a = Vec::Ones() - p_.template head<4>();
-    const Vec eta_b = independent() ? Vec(Vec::Ones() - p_.template segment<4>(kThetaBeta)) : eta_a;
+  // Normalised innovation (y - h) / ref of row `row` at the current p (model_wrench).
+  [[nodiscard]] Scalar row_innovation(int row, const Vec& y, const Vec& wf) const noexcept {
     const Scalar inv_ref = Scalar(1) / row_ref_(row);
-    hrow.setZero();
     const int theta_at = (row == 3 && independent()) ? kThetaBeta : 0;
-    const Scalar scale = row == 0 ? p_(kScale) : Scalar(1);
-    for (int s = 0; s < 4; ++s) hrow(theta_at + s) = -scale * mixer_(row, s) * wf(s) * inv_ref;
-    if (row == 0) {
-      hrow(kScale) = mixer_.row(0).dot(eta_a.cwiseProduct(wf)) * inv_ref;
-    } else {
-      hrow(kBias + row - 1) = Scalar(1);
-    }
-    innovation = (y(row) - model_wrench(eta_a, eta_b)(row)) * inv_ref;
+    const Vec eta = Vec::Ones() - p_.template segment<4>(theta_at);
+    const Scalar dot = mixer_.row(row).dot(eta.cwiseProduct(wf));
+    const Scalar h = row == 0 ? p_(kScale) * dot : dot + p_(kBias + row - 1) * row_ref_(row);
+    return (y(row) - h) * inv_ref;
   }
 
+  // H_row . v for a row's sparse Jacobian (see estimate()): the four fault entries at
+  // theta_at, then kScale + row (row 0: c, coefficient extra0; rows 1-3: the bias, whose
+  // coefficient 1 is exact and not multiplied).
+  template <int Row>
+  [[nodiscard]] static Scalar h_dot(const Scalar (&theta_h)[4][4], Scalar extra0, const Scalar* v,
+                                    int yaw_theta) noexcept {
+    const Scalar* t = Row == 3 ? v + yaw_theta : v;
+    const Scalar theta = theta_h[Row][0] * t[0] + theta_h[Row][1] * t[1] + theta_h[Row][2] * t[2] +
+                         theta_h[Row][3] * t[3];
+    if constexpr (Row == 0) {
+      return theta + extra0 * v[kScale];
+    } else {
+      return theta + v[kScale + Row];
+    }
+  }
+
+  // One sample of the EKF (docs/theory.md §11.4) over the first n parameters (n = 8:
+  // coupled, n = 12: independent). Row k of the normalised model has the Jacobian
+  //   H_k = theta_h[k] on the four fault entries (theta_alpha; the yaw row of the independent
+  //   model: theta_beta), extra0 (row 0, at c) or 1 (rows 1-3, at the bias b_(k-1)),
+  // zero elsewhere. The torque rows (1-3) are linear in p, so their Jacobians do not depend
+  // on p, and row 0 (bilinear in c and theta) comes first: the sequential scalar updates
+  // k = 0..3 all use the Jacobians of the innovation check, at the p of the sample's start.
+  // With g_j = P_(j-1) H_j (P_(j-1): the covariance after rows < j, P_(-1) the prior),
+  // s_j = H_j . g_j + r_j, f_jk = (H_k . g_j) / s_j, the sequential updates are exactly
+  //   g_k     = P_(-1) H_k - sum_(j<k) f_jk g_j
+  //   e_k     = e_k(p_start) - sum_(j<k) f_jk e_j       (innovation at the updated p: linear)
+  //   p      += sum_k g_k e_k / s_k
+  //   P_3     = P_(-1) - sum_k g_k g_k^T / s_k          (one pass over the upper triangle)
+  // so the update pass needs no product with P beyond the check pass's P H_k, and P and p are
+  // written once. A row with a non-positive or non-finite s is skipped (g_k, f_k. zero), as
+  // before. Same result as row-by-row updates up to float rounding.
   void estimate(Scalar dt_s) noexcept {
     const int n = parameter_count();
+    const int yaw_theta = independent() ? kThetaBeta : 0;  // fault entries of the yaw row
     const bool walking = report_.time_s >= params_.startup_s;
-    for (int i = 0; i < n; ++i) {
-      const bool nuisance = i == kScale || (i >= kBias && i < kBias + 3);
-      if (nuisance && !walking) {
-        // Start-up: the nuisances forget at once (their variance back to the prior every
-        // sample), so they follow the transients of take-off and settle when it ends.
+    if (walking) {
+      for (int i = 0; i < n; ++i) cov_(i, i) += walk_var_(i) * dt_s;
+    } else {
+      // Start-up: the nuisances (c, b) forget at once (their variance back to the prior
+      // every sample), so they follow the transients of take-off and settle when it ends.
+      for (int i = kScale; i < kBias + 3; ++i) {
         cov_.row(i).setZero();
         cov_.col(i).setZero();
         cov_(i, i) = prior_var_(i);
-      } else if (walking) {
-        cov_(i, i) += walk_var_(i) * dt_s;
       }
     }
     const Vec y = measured_wrench();
+    const Vec wf = filtered_omega_sq();
     const Scalar r_thrust = params_.thrust_noise_std * params_.thrust_noise_std;
     const Scalar r_torque = params_.torque_noise_std * params_.torque_noise_std;
+    // Jacobians and innovations at the current p.
+    Scalar theta_h[4][4];
+    const Vec eta_a = Vec::Ones() - p_.template head<4>();
+    const Scalar inv_ref0 = Scalar(1) / row_ref_(0);
+    for (int s = 0; s < 4; ++s) theta_h[0][s] = -p_(kScale) * mixer_(0, s) * wf(s) * inv_ref0;
+    const Scalar extra0 = mixer_.row(0).dot(eta_a.cwiseProduct(wf)) * inv_ref0;
+    for (int row = 1; row < 4; ++row) {
+      const Scalar inv_ref = Scalar(1) / row_ref_(row);
+      for (int s = 0; s < 4; ++s) theta_h[row][s] = -mixer_(row, s) * wf(s) * inv_ref;
+    }
+    Scalar e[4];
+    for (int row = 0; row < 4; ++row) e[row] = row_innovation(row, y, wf);
+    // g[k] = P H_k, from columns theta_at(k) + s and kScale + k.
+    Scalar g[4][kMaxParams];
+    const bool coupled = !independent();
+    for (int i = 0; i < n; ++i) {
+      const Scalar q0 = cov_(i, 0), q1 = cov_(i, 1), q2 = cov_(i, 2), q3 = cov_(i, 3);
+      g[0][i] = theta_h[0][0] * q0 + theta_h[0][1] * q1 + theta_h[0][2] * q2 + theta_h[0][3] * q3 +
+                extra0 * cov_(i, kScale);
+      g[1][i] = theta_h[1][0] * q0 + theta_h[1][1] * q1 + theta_h[1][2] * q2 + theta_h[1][3] * q3 + cov_(i, kBias);
+      g[2][i] = theta_h[2][0] * q0 + theta_h[2][1] * q1 + theta_h[2][2] * q2 + theta_h[2][3] * q3 +
+                cov_(i, kBias + 1);
+      const Scalar y0 = coupled ? q0 : cov_(i, kThetaBeta), y1 = coupled ? q1 : cov_(i, kThetaBeta + 1);
+      const Scalar y2 = coupled ? q2 : cov_(i, kThetaBeta + 2), y3 = coupled ? q3 : cov_(i, kThetaBeta + 3);
+      g[3][i] = theta_h[3][0] * y0 + theta_h[3][1] * y1 + theta_h[3][2] * y2 + theta_h[3][3] * y3 +
+                cov_(i, kBias + 2);
+    }
     // Abrupt faults: when the innovations are far outside what the covariance explains
     // (normalised innovation squared above jump_threshold), the faults' variance is raised
     // by the jump variance, so the jump is attributed to the rotors and not to the slow
     // nuisances (docs/theory.md §11.4).
-    Scalar nis = Scalar(0);
-    ParamVec hrow;
-    Scalar innovation = Scalar(0);
-    for (int row = 0; row < 4; ++row) {
-      model_row(row, y, hrow, innovation);
-      const Scalar s = hrow.head(n).dot(cov_.topLeftCorner(n, n) * hrow.head(n)) + (row == 0 ? r_thrust : r_torque);
-      nis += innovation * innovation / s;
-    }
+    const Scalar s0 = h_dot<0>(theta_h, extra0, g[0], yaw_theta) + r_thrust;
+    const Scalar s1 = h_dot<1>(theta_h, extra0, g[1], yaw_theta) + r_torque;
+    const Scalar s2 = h_dot<2>(theta_h, extra0, g[2], yaw_theta) + r_torque;
+    const Scalar s3 = h_dot<3>(theta_h, extra0, g[3], yaw_theta) + r_torque;
+    const Scalar nis = e[0] * e[0] / s0 + e[1] * e[1] / s1 + e[2] * e[2] / s2 + e[3] * e[3] / s3;
     last_nis_ = nis;
     // Start-up: what the model gets wrong from take-off is the nuisances' (no jumps, no walk).
     const bool settled = report_.time_s >= params_.startup_s;
     if (settled && nis > params_.jump_threshold) {
+      // P + J (J: the jump on the fault variances), so g[k] += J H_k.
       const Scalar jump = params_.fault_jump_std * params_.fault_jump_std;
       for (int s = 0; s < 4; ++s) {
         cov_(s, s) += jump;
-        if (independent()) cov_(kThetaBeta + s, kThetaBeta + s) += jump;
+        if (!coupled) cov_(kThetaBeta + s, kThetaBeta + s) += jump;
+        g[0][s] += jump * theta_h[0][s];
+        g[1][s] += jump * theta_h[1][s];
+        g[2][s] += jump * theta_h[2][s];
+        g[3][yaw_theta + s] += jump * theta_h[3][s];
       }
     }
-    for (int row = 0; row < 4; ++row) {
-      model_row(row, y, hrow, innovation);
-      row_update(hrow, innovation, row == 0 ? r_thrust : r_torque, n);
+    // Sequential scalar updates (rows 0-3), each y = h + H (p_true - p) + noise.
+    Scalar f[4][4];  // f[j][k] = (H_k . g_j) / s_j, j < k (set by row j)
+    Scalar gain[4];       // e_j / s_j
+    Scalar inv_s[4];
+    const auto finish_row = [&](auto row_constant) noexcept {
+      constexpr int k = decltype(row_constant)::value;
+      for (int j = 0; j < k; ++j) e[k] -= f[j][k] * e[j];
+      if (k > 0) {
+        for (int i = 0; i < n; ++i) {
+          Scalar acc = g[k][i];
+          for (int j = 0; j < k; ++j) acc -= f[j][k] * g[j][i];
+          g[k][i] = acc;
+        }
+      }
+      const Scalar s = h_dot<k>(theta_h, extra0, g[k], yaw_theta) + (k == 0 ? r_thrust : r_torque);
+      if (!(s > Scalar(0) && s <= std::numeric_limits<Scalar>::max())) {  // row skipped: no change from it
+        inv_s[k] = Scalar(0);
+        gain[k] = Scalar(0);
+        for (int i = 0; i < n; ++i) g[k][i] = Scalar(0);
+        for (int next = k + 1; next < 4; ++next) f[k][next] = Scalar(0);
+        return;
+      }
+      inv_s[k] = Scalar(1) / s;
+      gain[k] = e[k] * inv_s[k];
+      if constexpr (k < 1) f[k][1] = h_dot<1>(theta_h, extra0, g[k], yaw_theta) * inv_s[k];
+      if constexpr (k < 2) f[k][2] = h_dot<2>(theta_h, extra0, g[k], yaw_theta) * inv_s[k];
+      if constexpr (k < 3) f[k][3] = h_dot<3>(theta_h, extra0, g[k], yaw_theta) * inv_s[k];
+    };
+    finish_row(std::integral_constant<int, 0>{});
+    finish_row(std::integral_constant<int, 1>{});
+    finish_row(std::integral_constant<int, 2>{});
+    finish_row(std::integral_constant<int, 3>{});
+    for (int i = 0; i < n; ++i) {
+      p_(i) += g[0][i] * gain[0] + g[1][i] * gain[1] + g[2][i] * gain[2] + g[3][i] * gain[3];
     }
-    if (independent()) {
+    // P -= sum_k g_k g_k^T / s_k on the upper triangle, two columns at a time (n is even),
+    // mirrored to the lower.
+    for (int j = 0; j < n; j += 2) {
+      const Scalar a0 = g[0][j] * inv_s[0], a1 = g[1][j] * inv_s[1];
+      const Scalar a2 = g[2][j] * inv_s[2], a3 = g[3][j] * inv_s[3];
+      const Scalar b0 = g[0][j + 1] * inv_s[0], b1 = g[1][j + 1] * inv_s[1];
+      const Scalar b2 = g[2][j + 1] * inv_s[2], b3 = g[3][j + 1] * inv_s[3];
+      for (int i = 0; i <= j; ++i) {
+        const Scalar g0 = g[0][i], g1 = g[1][i], g2 = g[2][i], g3 = g[3][i];
+        const Scalar u = cov_(i, j) - a0 * g0 - a1 * g1 - a2 * g2 - a3 * g3;
+        const Scalar w = cov_(i, j + 1) - b0 * g0 - b1 * g1 - b2 * g2 - b3 * g3;
+        cov_(i, j) = u;
+        cov_(j, i) = u;
+        cov_(i, j + 1) = w;
+        cov_(j + 1, i) = w;
+      }
+      const Scalar g0 = g[0][j + 1], g1 = g[1][j + 1], g2 = g[2][j + 1], g3 = g[3][j + 1];
+      cov_(j + 1, j + 1) -= b0 * g0 + b1 * g1 + b2 * g2 + b3 * g3;
+    }
+    if (!coupled) {
+      ParamVec hrow;
       const Scalar rc = params_.coupling_std * params_.coupling_std;
       for (int s = 0; s < 4; ++s) {
         hrow.setZero();
@@ -593,7 +706,7 @@ class FaultEstimator {
   // Parameters into the box (the faults into [-theta_max, theta_max]: a filter clamped at the
   // healthy bound would believe a value the data contradict and turn inconsistent; the
   // report projects onto Theta); each variance capped at its prior (row and column scaled, which
-  // keeps P positive semi-definite); symmetry restored.
+  // keeps P positive semi-definite and symmetric).
   void project(int n) noexcept {
     for (int s = 0; s < 4; ++s) {
       p_(s) = clamp(p_(s), -params_.theta_max, params_.theta_max);
@@ -612,13 +725,9 @@ class FaultEstimator {
         cov_.col(i) *= f;
       }
     }
-    for (int i = 0; i < n; ++i) {
-      for (int j = i + 1; j < n; ++j) {
-        const Scalar m = Scalar(0.5) * (cov_(i, j) + cov_(j, i));
-        cov_(i, j) = m;
-        cov_(j, i) = m;
-      }
-    }
+    // No symmetrisation needed: P enters symmetric (every update above writes both
+    // triangles), and entries (i, j) and (j, i) are scaled by the same factors in the same
+    // order, so they stay equal.
   }
 
   [[nodiscard]] Scalar confidence_of(int i) const noexcept {
