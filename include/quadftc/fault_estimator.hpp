@@ -524,16 +524,6 @@ class FaultEstimator {
     }
   }
 
-  // Normalised innovation (y - h) / ref of row `row` at the current p (model_wrench).
-  [[nodiscard]] Scalar row_innovation(int row, const Vec& y, const Vec& wf) const noexcept {
-    const Scalar inv_ref = Scalar(1) / row_ref_(row);
-    const int theta_at = (row == 3 && independent()) ? kThetaBeta : 0;
-    const Vec eta = Vec::Ones() - p_.template segment<4>(theta_at);
-    const Scalar dot = mixer_.row(row).dot(eta.cwiseProduct(wf));
-    const Scalar h = row == 0 ? p_(kScale) * dot : dot + p_(kBias + row - 1) * row_ref_(row);
-    return (y(row) - h) * inv_ref;
-  }
-
   // H_row . v for a row's sparse Jacobian (see estimate()): the four fault entries at
   // theta_at, then kScale + row (row 0: c, coefficient extra0; rows 1-3: the bias, whose
   // coefficient 1 is exact and not multiplied).
@@ -585,18 +575,24 @@ class FaultEstimator {
     const Vec wf = filtered_omega_sq();
     const Scalar r_thrust = params_.thrust_noise_std * params_.thrust_noise_std;
     const Scalar r_torque = params_.torque_noise_std * params_.torque_noise_std;
-    // Jacobians and innovations at the current p.
+    // Jacobians and innovations e = (y - h) / ref at the current p. With
+    // theta_h[k][s] = -M_ks W_s / ref_k (times c for row 0) the model rows are
+    // c M_0 . (eta_a W) / ref_0 = c extra0 and -theta_h[k] . eta + b_k.
     Scalar theta_h[4][4];
+    Scalar e[4];
     const Vec eta_a = Vec::Ones() - p_.template head<4>();
     const Scalar inv_ref0 = Scalar(1) / row_ref_(0);
     for (int s = 0; s < 4; ++s) theta_h[0][s] = -p_(kScale) * mixer_(0, s) * wf(s) * inv_ref0;
     const Scalar extra0 = mixer_.row(0).dot(eta_a.cwiseProduct(wf)) * inv_ref0;
+    e[0] = y(0) * inv_ref0 - p_(kScale) * extra0;
+    const Vec eta_yaw = independent() ? Vec(Vec::Ones() - p_.template segment<4>(kThetaBeta)) : eta_a;
     for (int row = 1; row < 4; ++row) {
       const Scalar inv_ref = Scalar(1) / row_ref_(row);
       for (int s = 0; s < 4; ++s) theta_h[row][s] = -mixer_(row, s) * wf(s) * inv_ref;
+      const Vec& eta = row == 3 ? eta_yaw : eta_a;
+      e[row] = y(row) * inv_ref + theta_h[row][0] * eta(0) + theta_h[row][1] * eta(1) + theta_h[row][2] * eta(2) +
+               theta_h[row][3] * eta(3) - p_(kBias + row - 1);
     }
-    Scalar e[4];
-    for (int row = 0; row < 4; ++row) e[row] = row_innovation(row, y, wf);
     // g[k] = P H_k, from columns theta_at(k) + s and kScale + k.
     Scalar g[4][kMaxParams];
     const bool coupled = !independent();
@@ -638,7 +634,7 @@ class FaultEstimator {
     }
     // Sequential scalar updates (rows 0-3), each y = h + H (p_true - p) + noise.
     Scalar f[4][4];  // f[j][k] = (H_k . g_j) / s_j, j < k (set by row j)
-    Scalar gain[4];       // e_j / s_j
+    Scalar gain[4];  // e_j / s_j
     Scalar inv_s[4];
     const auto finish_row = [&](auto row_constant) noexcept {
       constexpr int k = decltype(row_constant)::value;
