@@ -293,29 +293,11 @@ class FaultEstimator {
     p_.setZero();
     p_(kScale) = Scalar(1);
     cov_.setZero();
-    prior_var_.setZero();
-    walk_var_.setZero();
     if (refused()) {
       clear_state();
       return;
     }
-    const Scalar fp = params_.fault_prior_std * params_.fault_prior_std;
-    const Scalar fw = params_.fault_walk_std * params_.fault_walk_std;
-    for (int s = 0; s < 4; ++s) {
-      prior_var_(s) = fp;
-      walk_var_(s) = fw;
-      if (independent()) {
-        prior_var_(kThetaBeta + s) = fp;
-        walk_var_(kThetaBeta + s) = fw;
-      }
-    }
-    prior_var_(kScale) = params_.scale_prior_std * params_.scale_prior_std;
-    walk_var_(kScale) = params_.scale_walk_std * params_.scale_walk_std;
-    for (int i = 0; i < 3; ++i) {
-      prior_var_(kBias + i) = params_.bias_prior_std * params_.bias_prior_std;
-      walk_var_(kBias + i) = params_.bias_walk_std * params_.bias_walk_std;
-    }
-    for (int i = 0; i < kMaxParams; ++i) cov_(i, i) = prior_var_(i);
+    for (int i = 0; i < parameter_count(); ++i) cov_(i, i) = prior_var(i);
     // Prior toward healthy: at take-off the faults start with a small variance, so what the
     // model gets wrong from the start goes into the nuisances (docs/theory.md §11.4).
     for (int i = 0; i < 4; ++i) {
@@ -561,14 +543,19 @@ class FaultEstimator {
     const int yaw_theta = independent() ? kThetaBeta : 0;  // fault entries of the yaw row
     const bool walking = report_.time_s >= params_.startup_s;
     if (walking) {
-      for (int i = 0; i < n; ++i) cov_(i, i) += walk_var_(i) * dt_s;
+      const Scalar fault_walk = params_.fault_walk_std * params_.fault_walk_std * dt_s;
+      const Scalar bias_walk = params_.bias_walk_std * params_.bias_walk_std * dt_s;
+      for (int s = 0; s < 4; ++s) cov_(s, s) += fault_walk;
+      cov_(kScale, kScale) += params_.scale_walk_std * params_.scale_walk_std * dt_s;
+      for (int i = kBias; i < kBias + 3; ++i) cov_(i, i) += bias_walk;
+      for (int i = kThetaBeta; i < n; ++i) cov_(i, i) += fault_walk;
     } else {
       // Start-up: the nuisances (c, b) forget at once (their variance back to the prior
       // every sample), so they follow the transients of take-off and settle when it ends.
       for (int i = kScale; i < kBias + 3; ++i) {
         cov_.row(i).setZero();
         cov_.col(i).setZero();
-        cov_(i, i) = prior_var_(i);
+        cov_(i, i) = prior_var(i);
       }
     }
     const Vec y = measured_wrench();
@@ -710,13 +697,18 @@ class FaultEstimator {
     }
     p_(kScale) = clamp(p_(kScale), params_.scale_min, params_.scale_max);
     for (int i = 0; i < 3; ++i) p_(kBias + i) = clamp(p_(kBias + i), -params_.bias_max, params_.bias_max);
+    // Each variance against its prior (the priors in locals: the stores to P would otherwise
+    // reload the settings).
+    const Scalar priors[3] = {prior_var(0), prior_var(kScale), prior_var(kBias)};
+    constexpr unsigned char kPriorOf[kMaxParams] = {0, 0, 0, 0, 1, 2, 2, 2, 0, 0, 0, 0};
     for (int i = 0; i < n; ++i) {
       const Scalar v = cov_(i, i);
+      const Scalar prior = priors[kPriorOf[i]];
       if (!(v >= Scalar(0))) {
         cov_.row(i).setZero();
         cov_.col(i).setZero();
-      } else if (v > prior_var_(i)) {
-        const Scalar f = std::sqrt(prior_var_(i) / v);
+      } else if (v > prior) {
+        const Scalar f = std::sqrt(prior / v);
         cov_.row(i) *= f;
         cov_.col(i) *= f;
       }
@@ -726,9 +718,20 @@ class FaultEstimator {
     // order, so they stay equal.
   }
 
+  // Prior variance of parameter i (layout above; i < parameter_count()): the largest its
+  // variance may reach (docs/theory.md §11.4), read from the settings.
+  [[nodiscard]] Scalar prior_var(int i) const noexcept {
+    const Scalar sd = i == kScale                     ? params_.scale_prior_std
+                      : (i >= kBias && i < kBias + 3) ? params_.bias_prior_std
+                                                      : params_.fault_prior_std;
+    return sd * sd;
+  }
+
+  // Confidence of fault entry i (theta_alpha or theta_beta).
   [[nodiscard]] Scalar confidence_of(int i) const noexcept {
-    if (!(prior_var_(i) > Scalar(0))) return Scalar(1);
-    const Scalar ratio = cov_(i, i) / prior_var_(i);
+    const Scalar prior = prior_var(0);
+    if (!(prior > Scalar(0))) return Scalar(1);
+    const Scalar ratio = cov_(i, i) / prior;
     return clamp(Scalar(1) - std::sqrt(clamp(ratio, Scalar(0), Scalar(1))), Scalar(0), Scalar(1));
   }
 
@@ -782,8 +785,6 @@ class FaultEstimator {
   Vec row_ref_ = Vec::Ones();
   ParamVec p_;
   ParamMat cov_;
-  ParamVec prior_var_;
-  ParamVec walk_var_;
   ChanVec filt_;
   ChanVec filt_rate_;
   ChanVec input_prev_;
