@@ -9,7 +9,7 @@
 //
 // "adaptive" is quadftc::AdaptiveFtc with the composite law (AdaptationMethod::composite: the
 // gradient of eqs. (28)-(34) plus the fault estimator's prediction error, docs/theory.md §9);
-// "adaptive-gradient" is the paper's tracking-error gradient law alone (the library default).
+// "adaptive-gradient" is the paper's tracking-error gradient law alone (PaperAdaptiveFtc's method).
 // Both carry the fault estimator, so both report a FaultReport.
 
 #include <array>
