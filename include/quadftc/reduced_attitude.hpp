@@ -232,15 +232,7 @@ class ReducedAttitude {
     const Vec3<Scalar> alpha = gains_.k_rate_per_s * (gains_.k_axis_per_s * axis_error - omega_perp);
     const Vec3<Scalar> h_r(Scalar(0), Scalar(0), rotor_momentum_z());
     const Vec3<Scalar> torque = inertia_.cwiseProduct(alpha) + omega.cross(inertia_.cwiseProduct(omega) + h_r);
-    // Collective along -z_B whose vertical part holds the altitude.
-    Scalar up = -d_b.z();
-    if (up < gains_.min_up_component) {
-      up = gains_.min_up_component;
-      out.status |= Status::tilt_limited;
-    }
-    const Scalar a_z = -gains_.kp_z * (p_z - p_zd) - gains_.kd_z * v_z;
-    Scalar u = m * (g - a_z) / up;
-    u = clamp(u, Scalar(0), Scalar(4) * hover_u);
+    const Scalar u = collective(d_b, p_z - p_zd, v_z, m, g, out.status);
     Vec3<Scalar> demand3(u, torque.x(), torque.y());
     Vec3<Scalar> f = b3_inverse_ * demand3;  // squared speeds of the remaining rotors
     if (!fits(f)) {
@@ -506,6 +498,20 @@ class ReducedAttitude {
     return all_finite(k_spin_) && all_finite(decomp_) && all_finite(t_dir_);
   }
 
+  // Collective along -z_B whose vertical part holds the altitude (docs/theory.md section 10):
+  // U = m (g - a_z*) / (-d_B,z), a_z* = -kp_z z_err - kd_z v_z, the up-component bounded below
+  // by min_up_component (tilt_limited), U in [0, 4 m g].
+  [[nodiscard]] Scalar collective(const Vec3<Scalar>& d_b, Scalar z_err, Scalar v_z, Scalar m, Scalar g,
+                                  Status& status) const noexcept {
+    Scalar up = -d_b.z();
+    if (up < gains_.min_up_component) {
+      up = gains_.min_up_component;
+      status |= Status::tilt_limited;
+    }
+    const Scalar a_z = -gains_.kp_z * z_err - gains_.kd_z * v_z;
+    return clamp(m * (g - a_z) / up, Scalar(0), Scalar(4) * m * g);
+  }
+
   // Spinning phase with the capture on: v_c = -K x about the equilibrium, the collective
   // along t_dir (no roll/pitch torque) for the altitude.
   LawOutput<Scalar> spin(LawOutput<Scalar>& out, const Vec3<Scalar>& d_b, const Vec3<Scalar>& omega, Scalar z_err,
@@ -515,13 +521,7 @@ class ReducedAttitude {
     Vec7 x;
     x << e1_.dot(d_b), e2_.dot(d_b), omega - w_bar_, lag.x(), lag.y();
     const Eigen::Matrix<Scalar, 2, 1> v_c = -k_spin_ * x;
-    Scalar up = -d_b.z();
-    if (up < gains_.min_up_component) {
-      up = gains_.min_up_component;
-      out.status |= Status::tilt_limited;
-    }
-    const Scalar a_z = -gains_.kp_z * z_err - gains_.kd_z * v_z;
-    const Scalar u = clamp(m * (g - a_z) / up, Scalar(0), Scalar(4) * m * g);
+    const Scalar u = collective(d_b, z_err, v_z, m, g, out.status);
     const Vec3<Scalar> f = f_bar_ + p_ * v_c + t_dir_ * (u - t_bar_);
     const Scalar lo = vehicle_.rotor_speed_min * vehicle_.rotor_speed_min;
     const Scalar hi = vehicle_.rotor_speed_max * vehicle_.rotor_speed_max;
@@ -577,14 +577,7 @@ class ReducedAttitude {
     update_gain(omega.z(), h_z, v_dir);
     const Vec4<Scalar> x(d_b.x(), d_b.y(), omega.x(), omega.y());
     Scalar tau_v = -gain_.dot(x);
-    // Collective along -z_B holding the altitude (as the spinning law).
-    Scalar up = -d_b.z();
-    if (up < gains_.min_up_component) {
-      up = gains_.min_up_component;
-      out.status |= Status::tilt_limited;
-    }
-    const Scalar a_z = -gains_.kp_z * z_err - gains_.kd_z * v_z;
-    const Scalar u = clamp(m * (g - a_z) / up, Scalar(0), Scalar(4) * m * g);
+    const Scalar u = collective(d_b, z_err, v_z, m, g, out.status);
     // Neighbours i, j: thrust row and v-torque row, the opposite rotor at 0.
     const int k_opp = opposite_index();
     const int i = (k_opp + 1) % 3, j = (k_opp + 2) % 3;
