@@ -510,6 +510,7 @@ class FaultEstimator {
   // theta_at, then kScale + row (row 0: c, coefficient extra0; rows 1-3: the bias, whose
   // coefficient 1 is exact and not multiplied).
   template <int Row>
+  // cppcheck-suppress unusedPrivateFunction ; called as h_dot<k>(...) by estimate() (template)
   [[nodiscard]] static Scalar h_dot(const Scalar (&theta_h)[4][4], Scalar extra0, const Scalar* v,
                                     int yaw_theta) noexcept {
     const Scalar* t = Row == 3 ? v + yaw_theta : v;
