@@ -174,6 +174,41 @@ TYPED_TEST(RotorOutputTest, VectorFormReportsPerRotor) {
 // Invalid configuration is refused, never replaced (docs/design.md §10): validate() names
 // the field, status() and every command carry bad_params, and every command is speed 0,
 // pulse 0 us, 0 ticks (no pulse at all).
+TYPED_TEST(RotorOutputTest, FoldedTicksStayInTheTicksOfThePulseRange) {
+  // The step converts speed to ticks with one multiply-add (eq. 35 folded into the timer
+  // conversion); it rounds differently from pulse_width_us then compare_ticks, which is the
+  // reference here. Over random valid maps the commanded ticks must lie in the reference
+  // ticks of the [min, max] pulses, also at the two ends, and be within one tick of the
+  // reference for the same speed.
+  using S = TypeParam;
+  std::mt19937 gen(20261218u);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int checked = 0;
+  for (int k = 0; k < 20000; ++k) {
+    PwmParams<S> pwm{};
+    pwm.slope_us_per_rpm = S(1e-5 + u(gen) * 1e-2);
+    pwm.offset_us = S(-10.0 + u(gen) * 1010.0);
+    pwm.timer_clock_hz = S(1e6 + u(gen) * 2e8);
+    const S smin = S(u(gen) * 5000.0), smax = S(u(gen) * 30000.0);
+    const RotorOutput<S> ro(pwm, smin, smax);
+    if (ro.status() != Status::ok) continue;
+    const std::uint32_t t_lo = ro.compare_ticks(ro.pulse_width_us(ro.speed_min()));
+    const std::uint32_t t_hi = ro.compare_ticks(ro.pulse_width_us(ro.speed_max()));
+    const S lo2 = ro.speed_min() * ro.speed_min(), hi2 = ro.speed_max() * ro.speed_max();
+    const Vec4<S> sq(lo2, hi2, S(u(gen)) * hi2, S(2) * hi2);
+    const auto c = ro.template command<4>(sq);
+    for (int s = 0; s < 4; ++s) {
+      const std::uint32_t t = c.compare_ticks[static_cast<std::size_t>(s)];
+      ASSERT_GE(t, t_lo) << "map " << k << " rotor " << s;
+      ASSERT_LE(t, t_hi) << "map " << k << " rotor " << s;
+      const std::uint32_t ref = ro.compare_ticks(ro.pulse_width_us(c.speed(s)));
+      ASSERT_LE(t > ref ? t - ref : ref - t, 1u) << "map " << k << " rotor " << s;
+    }
+    ++checked;
+  }
+  EXPECT_GT(checked, 5000);
+}
+
 TYPED_TEST(RotorOutputTest, BadParametersAreRefusedAndReported) {
   using S = TypeParam;
   using quadftc::PwmField;

@@ -24,6 +24,7 @@
 /// 0 ticks (no pulse: an ESC does not arm); status() and every command report
 /// Status::bad_params, and config_errors() names the fields.
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
@@ -79,6 +80,8 @@ class RotorOutput {
     const Scalar ticks_per_us = clock_hz_ / Scalar(1e6);
     tick_slope_ = slope_ * ticks_per_us;
     tick_offset_ = offset_ * ticks_per_us + Scalar(0.5);
+    tick_min_ = to_ticks(pulse_width_us(speed_min_));
+    tick_max_ = to_ticks(pulse_width_us(speed_max_));
   }
 
   /// Limits taken from VehicleParams::rotor_speed_min / rotor_speed_max.
@@ -206,9 +209,14 @@ class RotorOutput {
     // pulse_us is in the checked range, so the product is in [0, 4e9): the cast is defined.
     return static_cast<std::uint32_t>(pulse_us * (clock_hz_ / Scalar(1e6)) + Scalar(0.5));
   }
-  /// Eq. (35) and the tick conversion as one multiply-add (speed in [min, max]).
+  /// Eq. (35) and the tick conversion as one multiply-add (speed in [min, max]), kept in
+  /// the ticks of the [min, max] pulse widths: the fold rounds differently from the two-step
+  /// conversion and can land one tick outside at the ends of the range. The sum is at least
+  /// about 1/2 (pulse_width_us(speed_min) >= 0 is a validated precondition), so the cast is
+  /// defined.
   [[nodiscard]] std::uint32_t ticks_from_speed(Scalar speed) const noexcept {
-    return static_cast<std::uint32_t>(speed * tick_slope_ + tick_offset_);
+    const auto t = static_cast<std::uint32_t>(speed * tick_slope_ + tick_offset_);
+    return std::min(std::max(t, tick_min_), tick_max_);
   }
 
   Scalar slope_ = Scalar(0);
@@ -218,6 +226,8 @@ class RotorOutput {
   Scalar speed_max_ = Scalar(0);
   Scalar tick_slope_ = Scalar(0);   ///< slope * clock * 1e-6 [ticks per rpm]
   Scalar tick_offset_ = Scalar(0);  ///< offset * clock * 1e-6 + 1/2 [ticks], rounding half up
+  std::uint32_t tick_min_ = 0u;     ///< ticks of pulse_width_us(speed_min)
+  std::uint32_t tick_max_ = 0u;     ///< ticks of pulse_width_us(speed_max)
   PwmField errors_ = PwmField::none;
   Status status_ = Status::ok;
 };
