@@ -30,7 +30,8 @@ constexpr std::array<AxisPriority, 3> kPriorities{AxisPriority::roll_pitch_thrus
                                                   AxisPriority::thrust_roll_pitch_yaw};
 
 // The thrust-over-yaw expectations in this file are those with yaw traded for thrust
-// (AllocatorParams::trade_yaw_for_thrust); the default (off) is flown by the closed-loop tests.
+// (AllocatorParams::trade_yaw_for_thrust, on by default; set here so the expectations do not
+// depend on the default).
 template <typename Scalar>
 AllocatorParams<Scalar> traded(AllocatorParams<Scalar> p) {
   p.trade_yaw_for_thrust = true;

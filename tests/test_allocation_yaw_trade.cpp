@@ -95,6 +95,36 @@ TYPED_TEST(YawTradeTest, YawDemandOutsideTheThrustKeepingIntervalGetsItsNearestE
   }
 }
 
+TYPED_TEST(YawTradeTest, SuspendedTradeKeepsTheZeroYawCeilingForThatCallOnly) {
+  using S = TypeParam;
+  const S tol = per_type<S>(2e-5, 1e-11);
+  const auto alloc = this->unit_allocator(AxisPriority::roll_pitch_thrust_yaw);
+  const quadftc::MixerInverse<S> inv(this->unit_mixer());
+  const Vec4<S> k = this->rotor1(S(0.5));
+  const Vec4<S> w(S(24), S(0), S(0), S(0));
+  // Suspended: the zero-yaw fit, U = 20 at Omega = (10, 5, 5, 5), as with the trade off.
+  for (const auto& a : {alloc.allocate(this->unit_faulted(), w, quadftc::YawTrade::suspended),
+                        alloc.allocate(this->unit_faulted(), inv, k, k, w, quadftc::YawTrade::suspended)}) {
+    expect_vec_near<S>(a.omega_sq, Vec4<S>(S(10), S(5), S(5), S(5)), tol);
+    expect_vec_near<S>(a.unallocated, Vec4<S>(S(4), S(0), S(0), S(0)), tol);
+    EXPECT_EQ(a.status, Status::thrust_reduced | Status::rotor_saturated);
+  }
+  // The next call as configured trades again: (10, 7, 5, 7), tau_psi = 2.
+  const auto traded = alloc.allocate(this->unit_faulted(), w);
+  expect_vec_near<S>(traded.omega_sq, Vec4<S>(S(10), S(7), S(5), S(7)), tol);
+  EXPECT_EQ(traded.status, Status::yaw_reduced | Status::rotor_saturated);
+  // With the trade off in the parameters, as_configured does not trade either.
+  AllocatorParams<S> off{S(0), S(10), AxisPriority::roll_pitch_thrust_yaw};
+  off.trade_yaw_for_thrust = false;
+  const auto a = quadftc::Allocator<S>(off).allocate(this->unit_faulted(), w);
+  expect_vec_near<S>(a.omega_sq, Vec4<S>(S(10), S(5), S(5), S(5)), tol);
+}
+
+TEST(YawTradeDefaults, TheTradeIsOnByDefault) {
+  EXPECT_TRUE(AllocatorParams<float>{}.trade_yaw_for_thrust);
+  EXPECT_TRUE(AllocatorParams<double>{}.trade_yaw_for_thrust);
+}
+
 TYPED_TEST(YawTradeTest, ThrustBeyondEveryYawTorqueStopsAtTheYawFreeCeiling) {
   using S = TypeParam;
   const S tol = per_type<S>(2e-5, 1e-11);

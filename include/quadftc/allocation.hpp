@@ -347,10 +347,18 @@ struct AllocatorParams {
   Scalar omega_sq_max;    ///< highest squared rotor speed, > omega_sq_min
   AxisPriority priority = AxisPriority::roll_pitch_thrust_yaw;  ///< what gives way first
   /// Thrust-over-yaw priorities only: when the collective does not fit at zero yaw torque,
-  /// trade yaw torque for thrust (docs/allocation.md "Yaw traded for thrust"). Off by
-  /// default: with it on, recovery from a tumble past the gyro's range gets worse
-  /// (test_adversarial; docs/allocation.md).
-  bool trade_yaw_for_thrust = false;
+  /// trade yaw torque for thrust (docs/allocation.md "Yaw traded for thrust"). On by
+  /// default; a call can suspend it (YawTrade), as AttitudeLoop does while the gyro clips.
+  bool trade_yaw_for_thrust = true;
+};
+
+/// Whether one allocate() call may trade yaw torque for thrust. `suspended` keeps the
+/// collective on the zero-yaw-torque direction for that call whatever
+/// AllocatorParams::trade_yaw_for_thrust says; AttitudeLoop suspends the trade while a gyro
+/// axis is clipped (docs/allocation.md "Yaw traded for thrust").
+enum class YawTrade : std::uint8_t {
+  as_configured,  ///< AllocatorParams::trade_yaw_for_thrust decides
+  suspended,      ///< no trade in this call
 };
 
 /// Fields of AllocatorParams, as bits of what validate() returns.
@@ -526,17 +534,19 @@ class Allocator {
   /// Status bits: allocation_singular (fallback directions used), bad_demand (non-finite
   /// entries of w replaced by 0), rotor_saturated (the exact solution left the range),
   /// thrust_reduced / roll_pitch_reduced / yaw_reduced (that part of w is in unallocated
-  /// beyond rounding), bad_params (see the constructor).
-  [[nodiscard]] Allocation<Scalar> allocate(const Mat4<Scalar>& b, const Vec4<Scalar>& w) const noexcept {
+  /// beyond rounding), bad_params (see the constructor). yaw_trade: see YawTrade.
+  [[nodiscard]] Allocation<Scalar> allocate(const Mat4<Scalar>& b, const Vec4<Scalar>& w,
+                                            YawTrade yaw_trade = YawTrade::as_configured) const noexcept {
     if (!params_ok_) return refused(w);
     Status status = Status::ok;
     const Vec4<Scalar> demand = finite_demand(w, status);
     const detail::StructuredLu<Scalar> f = detail::factor_structured(b, default_pivot_threshold<Scalar>());
-    if (!f.regular) return allocate_singular(b, demand, status);
+    const bool trade = trades(yaw_trade);
+    if (!f.regular) return allocate_singular(b, demand, trade, status);
     // A regular B is finite (a NaN or infinite entry fails a pivot test), so its row norms
     // are the factor's.
     const auto solve = [&f](const Vec4<Scalar>& rhs) { return detail::substitute(f, rhs); };
-    return allocate_with(solve, true, b, f.row_l1, demand, status);
+    return allocate_with(solve, true, b, f.row_l1, demand, trade, status);
   }
 
   /// The same allocation for B(alpha, beta) of eq. (15) with its fault factors, solved by
@@ -547,18 +557,24 @@ class Allocator {
   /// @note Eq. (15) of the paper; docs/allocation.md "Rank-one solve".
   [[nodiscard]] Allocation<Scalar> allocate(const Mat4<Scalar>& b, const MixerInverse<Scalar>& m,
                                             const Vec4<Scalar>& alpha, const Vec4<Scalar>& beta,
-                                            const Vec4<Scalar>& w) const noexcept {
+                                            const Vec4<Scalar>& w,
+                                            YawTrade yaw_trade = YawTrade::as_configured) const noexcept {
     const detail::RankOnePieces<Scalar> p =
         detail::rank_one_pieces(m, alpha, beta, default_rank_one_threshold<Scalar>());
     if (!params_ok_) return refused(w);
-    if (!p.regular) return allocate_lu(b, w);
+    if (!p.regular) return allocate_lu(b, w, yaw_trade);
     Status status = Status::ok;
     const Vec4<Scalar> demand = finite_demand(w, status);
     const auto solve = [&m, &p](const Vec4<Scalar>& rhs) { return detail::apply_rank_one(m, p, rhs); };
-    return allocate_with(solve, true, b, detail::row_l1(b), demand, status);
+    return allocate_with(solve, true, b, detail::row_l1(b), demand, trades(yaw_trade), status);
   }
 
  private:
+  /// Whether this call trades yaw torque for thrust.
+  [[nodiscard]] bool trades(YawTrade yaw_trade) const noexcept {
+    return params_.trade_yaw_for_thrust && yaw_trade == YawTrade::as_configured;
+  }
+
   /// w with every non-finite entry replaced by 0 (Status::bad_demand).
   [[nodiscard]] static Vec4<Scalar> finite_demand(const Vec4<Scalar>& w, Status& status) noexcept {
     if (detail::all_finite_sum(w)) return w;  // the common case, one test
@@ -590,16 +606,17 @@ class Allocator {
   }
 
   /// The LU path of the rank-one allocate, out of line.
-  [[nodiscard]] QUADFTC_COLD Allocation<Scalar> allocate_lu(const Mat4<Scalar>& b, const Vec4<Scalar>& w) const noexcept {
-    return allocate(b, w);
+  [[nodiscard]] QUADFTC_COLD Allocation<Scalar> allocate_lu(const Mat4<Scalar>& b, const Vec4<Scalar>& w,
+                                                        YawTrade yaw_trade) const noexcept {
+    return allocate(b, w, yaw_trade);
   }
 
   /// Singular or non-finite B: the fallback directions of the sanitised B, out of line.
   [[nodiscard]] QUADFTC_COLD Allocation<Scalar> allocate_singular(const Mat4<Scalar>& b, const Vec4<Scalar>& demand,
-                                                    Status status) const noexcept {
+                                                                bool trade, Status status) const noexcept {
     const Mat4<Scalar> sanitized_b = detail::sanitized(b);
     const auto none = [](const Vec4<Scalar>&) { return Vec4<Scalar>::Zero().eval(); };
-    return allocate_with(none, false, sanitized_b, detail::row_l1(sanitized_b), demand, status);
+    return allocate_with(none, false, sanitized_b, detail::row_l1(sanitized_b), demand, trade, status);
   }
 
   /// Per-axis directions from the solver: thrust per newton, the roll/pitch demand, yaw per
@@ -628,7 +645,7 @@ class Allocator {
   /// false).
   template <class Solve>
   [[nodiscard]] Allocation<Scalar> allocate_with(const Solve& solve, bool regular, const Mat4<Scalar>& b_used,
-                                                 const Vec4<Scalar>& l1, const Vec4<Scalar>& demand,
+                                                 const Vec4<Scalar>& l1, const Vec4<Scalar>& demand, bool trade,
                                                  Status status) const noexcept {
     const Vec4<Scalar> limited = limit_demand(l1, demand, params_.omega_sq_max);
     // The common case: the exact solution, one solve, fits the range (up to rounding).
@@ -639,7 +656,7 @@ class Allocator {
     // Per-axis directions from the same solver (the fallback when singular).
     detail::AxisSplit<Scalar> split;
     const bool split_ok = regular && split_axes(solve, limited, split);
-    return allocate_saturated(split, split_ok, b_used, l1, demand, limited, status);
+    return allocate_saturated(split, split_ok, b_used, l1, demand, limited, trade, status);
   }
 
   /// The exact solution again as the sum of the directions, or the priority sequence when it
@@ -647,7 +664,7 @@ class Allocator {
   QUADFTC_NOINLINE Allocation<Scalar> allocate_saturated(detail::AxisSplit<Scalar>& split, bool split_ok,
                                                          const Mat4<Scalar>& b_used, const Vec4<Scalar>& l1,
                                                          const Vec4<Scalar>& demand, const Vec4<Scalar>& limited,
-                                                         Status status) const noexcept {
+                                                         bool trade, Status status) const noexcept {
     if (!split_ok) {
       status |= Status::allocation_singular;
       fallback_split(b_used, limited, split);
@@ -658,7 +675,7 @@ class Allocator {
     const Vec4<Scalar> thrust = split.thrust_dir * limited(0);
     const Vec4<Scalar> exact = thrust + split.roll_pitch + split.yaw;
     const bool outside = !in_range(exact);
-    return clip_and_report(b_used, l1, demand, outside ? fit(thrust, split) : exact, outside, status);
+    return clip_and_report(b_used, l1, demand, outside ? fit(thrust, split, trade) : exact, outside, status);
   }
 
   /// Clip to the range; unallocated demand; saturated rotors; which axes fell short. Out of
@@ -731,8 +748,10 @@ class Allocator {
     out(2) = w(2) / over;
   }
 
-  /// The priority sequence; returns the squared speeds before the final clip.
-  [[nodiscard]] Vec4<Scalar> fit(const Vec4<Scalar>& thrust, const detail::AxisSplit<Scalar>& split) const noexcept {
+  /// The priority sequence; returns the squared speeds before the final clip. trade: yaw
+  /// may be traded for thrust in this call (trades()).
+  [[nodiscard]] Vec4<Scalar> fit(const Vec4<Scalar>& thrust, const detail::AxisSplit<Scalar>& split,
+                                bool trade) const noexcept {
     const Scalar lo = params_.omega_sq_min;
     const Scalar hi = params_.omega_sq_max;
     const Vec4<Scalar>& inv_t = split.inv_thrust;
@@ -745,7 +764,7 @@ class Allocator {
         return rpy + detail::best_shift(rpy, inv_t, lo, hi) * split.thrust_dir;
       }
       case AxisPriority::thrust_roll_pitch_yaw: {
-        if (!params_.trade_yaw_for_thrust) {
+        if (!trade) {
           const Vec4<Scalar> t = thrust + detail::best_shift(thrust, inv_t, lo, hi) * split.thrust_dir;
           const Scalar g = detail::max_gain(t, split.roll_pitch, Vec4<Scalar>::Zero().eval(), lo, hi);
           return zero_yaw_fit(t + g * split.roll_pitch, split);
@@ -761,7 +780,7 @@ class Allocator {
       default: {
         const Scalar g = detail::max_gain(thrust, split.roll_pitch, inv_t, lo, hi);
         const Vec4<Scalar> rp = thrust + g * split.roll_pitch;
-        if (!params_.trade_yaw_for_thrust) {
+        if (!trade) {
           return zero_yaw_fit(rp + detail::best_shift(rp, inv_t, lo, hi) * split.thrust_dir, split);
         }
         return closest_yaw(hold_thrust(rp, split), split);

@@ -233,14 +233,19 @@ class AttitudeLoop {
     StepResult<Scalar> r;
     const LawOutput<Scalar> law = controller_.compute(state, setpoint);
     hook(Stage::law);
-    const Allocation<Scalar> a = allocator_.allocate(controller_.effectiveness(), law.wrench);
-    if (track_clip && clip_.clipped() != 0u) accumulate_clipped(state.body_rate_rad_s, law, a, dt_s);
+    // No yaw-for-thrust trade while a gyro axis is clipped: the missed rotation is rebuilt
+    // from the commanded torque, which the trade's rotors at their limits follow worst, and
+    // a tumbling vehicle's thrust does not hold altitude (docs/allocation.md).
+    const bool clipped = track_clip && clip_.clipped() != 0u;
+    const Allocation<Scalar> a = allocator_.allocate(controller_.effectiveness(), law.wrench,
+                                                     clipped ? YawTrade::suspended : YawTrade::as_configured);
+    if (clipped) accumulate_clipped(state.body_rate_rad_s, law, a, dt_s);
     hook(Stage::allocation);
     Status estimator_status = Status::ok;
     if constexpr (detail::has_fault_estimator<Controller>::value) {
       // The estimator sees this step's gyro and specific force and the applied speeds, then
       // adapt() uses its filtered prediction error (fault_estimator.hpp).
-      if (track_clip && clip_.clipped() != 0u) {
+      if (clipped) {
         controller_.interrupt_estimator();  // a clipped gyro is no angular-rate measurement
       } else if (specific_force != nullptr) {
         estimator_status = controller_.observe(state.body_rate_rad_s, *specific_force, a.omega_sq, dt_s, a.status);

@@ -52,7 +52,7 @@ struct SimConfig {
   ImuParams<Scalar> imu{};
   MadgwickParams<Scalar> filter{};
   AxisPriority priority = AxisPriority::roll_pitch_thrust_yaw;
-  bool trade_yaw_for_thrust = false;   ///< AllocatorParams::trade_yaw_for_thrust
+  bool trade_yaw_for_thrust = true;    ///< AllocatorParams::trade_yaw_for_thrust
   std::uint64_t seed = 1u;
   Scalar control_dt_s = Scalar(1e-3);  ///< 1 ms: the paper's control period
   int substeps = 4;                    ///< plant RK4 steps per control period
