@@ -1,7 +1,8 @@
 // Tests of adaptive_ftc.hpp: one adaptation step against a hand-computed regressor for the
 // "+" frame, B_hat tracking the estimates, the projection set, zero error, saturation
-// freezing, bad input, and along a faulted closed loop (sim::RigidBody, unsaturated) the
-// Lyapunov function with the theta-tilde terms is non-increasing while V alone is not.
+// freezing, bad input, the rank-one allocation of B_hat against the LU one, and along a
+// faulted closed loop (sim::RigidBody, unsaturated) the Lyapunov function with the
+// theta-tilde terms is non-increasing while V alone is not.
 
 #include "quadftc/adaptive_ftc.hpp"
 
@@ -448,6 +449,68 @@ TYPED_TEST(AdaptiveFtcTest, PaperGainsAtOneKilohertz) {
   EXPECT_LT(tilt_lim, S(1));
 }
 
+// allocate() is the rank-one form of eq. (15) with M^-1 from the constructor: the allocator's
+// rank-one allocate with alpha = 1 - theta_rho_hat, beta = 1 - theta_kappa_hat, bit for
+// bit, and the LU allocation of B_hat to rounding, while the estimates move through Theta
+// (random tracking errors, the applied speeds of each allocation). A refused mixer has no
+// inverse: allocate() is then the LU path.
+TYPED_TEST(AdaptiveFtcTest, AllocateIsTheRankOneSolveOfBHat) {
+  using S = TypeParam;
+  AdaptiveFtc<S> ftc = this->make(this->gains(S(10), S(1000)));
+  const quadftc::Allocator<S> alloc(quadftc::allocator_params(this->vehicle));
+  const S hi = alloc.params().omega_sq_max;
+  const S hover = this->vehicle.mass_kg * this->vehicle.gravity_mps2;
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const auto draw = [&](double scale) { return S(scale * u(this->rng)); };
+  constexpr int steps = 400;
+  int same_status = 0;
+  S worst = S(0);
+  Vec4<S> theta_seen = Vec4<S>::Zero();
+  for (int n = 0; n < steps; ++n) {
+    const S thrust = hover + draw(0.3) * hover;
+    const S roll = draw(0.2);
+    const S pitch = draw(0.2);
+    const S yaw = draw(0.02);
+    const Vec4<S> w(thrust, roll, pitch, yaw);
+    const Vec4<S> alpha = Vec4<S>::Ones() - ftc.theta_rho_hat();
+    const Vec4<S> beta = Vec4<S>::Ones() - ftc.theta_kappa_hat();
+    const Allocation<S> a = ftc.allocate(alloc, w);
+    const Allocation<S> rank_one = alloc.allocate(ftc.effectiveness(), ftc.mixer_inverse(), alpha, beta, w);
+    const Allocation<S> lu = alloc.allocate(ftc.effectiveness(), w);
+    EXPECT_EQ(a.omega_sq, rank_one.omega_sq);
+    EXPECT_EQ(a.unallocated, rank_one.unallocated);
+    EXPECT_EQ(a.saturated, rank_one.saturated);
+    EXPECT_EQ(a.status, rank_one.status);
+    EXPECT_FALSE(quadftc::has(a.status, Status::allocation_singular));
+    worst = std::max(worst, (a.omega_sq - lu.omega_sq).cwiseAbs().maxCoeff() / hi);
+    same_status += a.status == lu.status && a.saturated == lu.saturated ? 1 : 0;
+    const S z1 = draw(0.1);
+    const S z2 = draw(0.1);
+    const S z3 = draw(0.1);
+    (void)ftc.adapt(this->output(Vec4<S>(S(0), z1, z2, z3), this->g2_at(S(1))), a, S(1e-3));
+    theta_seen = theta_seen.cwiseMax(ftc.theta_rho_hat() - ftc.theta_kappa_hat()).cwiseMax(ftc.theta_rho_hat());
+  }
+  std::printf("rank-one vs LU allocation of B_hat: largest difference %.3g of omega_sq_max, same status %d of %d\n",
+              static_cast<double>(worst), same_status, steps);
+  // Every rotor's estimates left the healthy value, with theta_rho != theta_kappa (alpha != beta).
+  EXPECT_GT(theta_seen.minCoeff(), S(0.05));
+  EXPECT_LE(worst, per_type<S>(1e-5, 1e-13));
+  // As for the allocator's own comparison (test_allocation_rank_one): a demand on a limit may
+  // flip a rounding-level reduced-axis bit.
+  EXPECT_GE(same_status, steps - steps / 50);
+
+  Mat4<S> bad = this->M;
+  bad(0, 0) = std::numeric_limits<S>::quiet_NaN();
+  const AdaptiveFtc<S> refused(this->vehicle, quadftc::presets::tuned_gains<S>(),
+                               quadftc::presets::tuned_adaptation<S>(), bad);
+  EXPECT_FALSE(refused.mixer_inverse().regular);
+  const Vec4<S> w(hover, S(0.05), S(-0.05), S(0.01));
+  const Allocation<S> r = refused.allocate(alloc, w);
+  const Allocation<S> r_lu = alloc.allocate(refused.effectiveness(), w);
+  EXPECT_EQ(r.omega_sq, r_lu.omega_sq);
+  EXPECT_EQ(r.status, r_lu.status);
+}
+
 TYPED_TEST(AdaptiveFtcTest, NoHeapUse) {
   using S = TypeParam;
   AdaptiveFtc<S> ftc = this->make(quadftc::presets::tuned_adaptation<S>());
@@ -455,11 +518,13 @@ TYPED_TEST(AdaptiveFtcTest, NoHeapUse) {
                           S(0)};
   const Setpoint<S> sp{Quat<S>::Identity(), S(0)};
   const Allocation<S> a = this->applied(Vec4<S>::Constant(S(1.45e8)));
+  const quadftc::Allocator<S> alloc(quadftc::allocator_params(this->vehicle));
   quadftc::test::NoHeap guard;
   const LawOutput<S> out = ftc.compute(x, sp);
   const Status st = ftc.adapt(out, a, S(1e-3));
+  const Allocation<S> b = ftc.allocate(alloc, out.wrench);
   const S v = ftc.lyapunov(out, Vec4<S>::Zero(), Vec4<S>::Zero());
-  EXPECT_TRUE(std::isfinite(v) && quadftc::all_finite(ftc.effectiveness()));
+  EXPECT_TRUE(std::isfinite(v) && quadftc::all_finite(ftc.effectiveness()) && quadftc::all_finite(b.omega_sq));
   EXPECT_FALSE(quadftc::has(st, Status::bad_dt));
   EXPECT_EQ(guard.allocations(), 0u);
 }

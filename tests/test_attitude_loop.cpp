@@ -126,7 +126,8 @@ TYPED_TEST(AttitudeLoopTest, StepStateEqualsStagesComposedByHand) {
                             S(0)};
     const StepResult<S> r = loop.step_state(x, sp, S(1e-3));
     const quadftc::LawOutput<S> law = ctrl.compute(x, sp);
-    const quadftc::Allocation<S> al = alloc.allocate(ctrl.effectiveness(), law.wrench);
+    // AdaptiveFtc allocates B_hat itself, by the rank-one form of eq. (15).
+    const quadftc::Allocation<S> al = ctrl.allocate(alloc, law.wrench);
     const Status st = ctrl.adapt(law, al, S(1e-3));
     const auto cmd = this->tb.output.template command<4>(al.omega_sq);
     EXPECT_EQ(r.omega_sq, al.omega_sq);

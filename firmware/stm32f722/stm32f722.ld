@@ -38,12 +38,17 @@ SECTIONS
     KEEP(*(.vectors))
   } > FLASH
 
-  /* quadftc code that must not take ITCM space: constructors and validate() (run once), the singular-
-   * allocation fallback and functions the compiler marked cold (the gyro-clip handling of
-   * AttitudeLoop, QUADFTC_COLD). Listed before .itcm_text, so these are taken here first. */
+  /* quadftc code that must not take ITCM space: constructors and validate() (run once), with
+   * the Eigen 4 x 4 inverse of MixerInverse (M^-1, computed once in AdaptiveFtc's
+   * constructor), the singular-allocation fallback and functions the compiler marked cold
+   * (the gyro-clip handling of AttitudeLoop, QUADFTC_COLD). Listed before .itcm_text, so
+   * these are taken here first. */
   .text_cold :
   {
     *(.text._ZN7quadftc*C[12]E* .text._ZNK7quadftc*C[12]E*)
+    *(.text._ZN5Eigen8internal21compute_inverse_size4I*)
+    *(.text._ZN5Eigen8internal34compute_inverse_and_det_with_checkINS_6MatrixIfLi4ELi4E*)
+    *(.text._ZN5Eigen8internal26call_dense_assignment_loopINS_6MatrixIfLi4ELi4ELi0ELi4ELi4EEENS_14CwiseNullaryOpINS0_18scalar_constant_opIfEES3_EENS0_13div_assign_op*)
     *(.text.*fallback_directions*)
     *(.text._ZNK7quadftc*8validateEv*)
     *(.text.unlikely .text.unlikely.*)
@@ -51,8 +56,10 @@ SECTIONS
 
   /* On the control path but too large for ITCM next to the rest, so run from flash through
    * the ART accelerator and the I-cache: the fault estimator (fault_estimator.hpp) with the
-   * Eigen matrix-vector kernel of its covariance update, and the allocator's saturation fit
-   * path (taken only when a rotor saturates). */
+   * Eigen matrix-vector kernel of its covariance update, the allocator's saturation fit
+   * path (taken only when a rotor saturates) and its LU path allocate(B, w), which
+   * AdaptiveFtc's rank-one allocation (eq. 15) falls back to only for a lost rotor or a
+   * vanishing Sherman-Morrison denominator (docs/allocation.md "Rank-one solve"). */
   .text_flash_path :
   {
     *(.text._ZN7quadftc14FaultEstimator* .text._ZNK7quadftc14FaultEstimator*)
@@ -60,6 +67,7 @@ SECTIONS
     *(.text._ZNK7quadftc9AllocatorIfE3fit* .text._ZNK7quadftc9AllocatorIfE18allocate_saturated*)
     *(.text._ZNK7quadftc9AllocatorIfE11closest_yaw* .text._ZNK7quadftc9AllocatorIfE11hold_thrust*)
     *(.text._ZNK7quadftc9AllocatorIfE12zero_yaw_fit*)
+    *(.text._ZNK7quadftc9AllocatorIfE8allocateERKN5Eigen6MatrixIfLi4ELi4ELi0ELi4ELi4EEERKNS3_IfLi4ELi1ELi0ELi4ELi1EEE)
   } > FLASH
 
   /* The control path; listed before .text so these sections are taken here first. */

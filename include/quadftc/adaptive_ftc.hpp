@@ -10,6 +10,8 @@
 ///   (the paper's theta_alpha, theta_beta). Estimates theta_hat live in
 ///   Theta = [theta_min, theta_max], theta_max < 1 so no column of B_hat vanishes (§7.1).
 /// - Allocation uses B_hat = [M1 diag(1 - theta_rho_hat); M2 diag(1 - theta_kappa_hat)].
+///   allocate() solves it by the rank-one form of eq. (15) with M^-1 computed once at
+///   construction (allocation.hpp, solve_rank_one; docs/allocation.md "Rank-one solve").
 /// - Adaptation, per rotor s, with the APPLIED squared speed Omega_bar_s (eqs. 29-30):
 ///     theta_rho_hat_s_dot   = Proj( -sigma_1s z_A^T g2A M1[:, s] Omega_bar_s )
 ///     theta_kappa_hat_s_dot = Proj( -sigma_2s z_B   g2B M2[s]    Omega_bar_s )
@@ -34,6 +36,7 @@
 #include <cstdint>
 #include <type_traits>
 
+#include "quadftc/allocation.hpp"
 #include "quadftc/backstepping.hpp"
 #include "quadftc/controller.hpp"
 #include "quadftc/detail/compiler.hpp"
@@ -170,6 +173,7 @@ class AdaptiveFtc {
         estimator_(vehicle, mixer, options.estimator) {
     const bool mixer_ok = detail::mixer_valid(mixer);
     if (!mixer_ok) mixer_.setZero();
+    if (mixer_ok) mixer_inverse_ = MixerInverse<Scalar>(mixer_);
     bool estimator_ok = true;
     if constexpr (kEstimator) estimator_ok = !has(estimator_.status(), Status::bad_params);
     if (!mixer_ok || !is_valid(adaptation.validate()) || !is_valid(options.validate(kEstimator)) ||
@@ -250,6 +254,21 @@ class AdaptiveFtc {
   /// B_hat = B(1 - theta_rho_hat, 1 - theta_kappa_hat), the effectiveness to allocate with.
   /// @note Eqs. (15) and (28).
   [[nodiscard]] const Mat4<Scalar>& effectiveness() const noexcept { return b_hat_; }
+
+  /// Allocate w with B_hat by the rank-one form of eq. (15): B_hat = B(alpha, beta) with
+  /// alpha = 1 - theta_rho_hat, beta = 1 - theta_kappa_hat, solved with M^-1 from the
+  /// constructor (Allocator::allocate(B, MixerInverse, alpha, beta, w)). The allocator's LU
+  /// path (allocate(B_hat, w)) is the fallback: M not invertible, an alpha_s or the
+  /// Sherman-Morrison denominator at or below default_rank_one_threshold. Same output and
+  /// status bits as allocator.allocate(effectiveness(), w) up to rounding.
+  /// @note Eqs. (15) and (28); docs/allocation.md "Rank-one solve".
+  [[nodiscard]] Allocation<Scalar> allocate(const Allocator<Scalar>& allocator, const Vec& w) const noexcept {
+    const Vec ones = Vec::Ones();
+    return allocator.allocate(b_hat_, mixer_inverse_, ones - theta_rho_hat_, ones - theta_kappa_hat_, w);
+  }
+
+  /// M^-1 and the yaw row of the healthy mixer (not regular when the mixer was refused).
+  [[nodiscard]] const MixerInverse<Scalar>& mixer_inverse() const noexcept { return mixer_inverse_; }
 
   /// One sampled step of the adaptation laws from this step's law output and the applied
   /// (post-saturation) squared speeds. Returns adaptation_frozen when some estimate was
@@ -455,6 +474,7 @@ class AdaptiveFtc {
   BacksteppingLaw<Scalar> law_;
   Mat4<Scalar> mixer_;
   Mat4<Scalar> b_hat_;
+  MixerInverse<Scalar> mixer_inverse_;  // of mixer_, for allocate() (eq. 15)
   Vec theta_rho_hat_;
   Vec theta_kappa_hat_;
   Vec sigma_rho_ = Vec::Zero();

@@ -190,6 +190,16 @@ class AttitudeLoop {
     clip_.accumulate(gyro, angular_acceleration<Scalar>(law.g2.template tail<3>(), torque, rate), dt_s);
   }
 
+  // w with controller.effectiveness(): by the controller's own solve when it has one
+  // (has_allocate_v: AdaptiveFtc's rank-one form of eq. 15), else by the allocator's LU path.
+  [[nodiscard]] Allocation<Scalar> allocate(const Vec4<Scalar>& w) const noexcept {
+    if constexpr (has_allocate_v<Controller, Scalar>) {
+      return controller_.allocate(allocator_, w);
+    } else {
+      return allocator_.allocate(controller_.effectiveness(), w);
+    }
+  }
+
   // The full step with a valid configuration: filter, then run().
   template <class StageHook>
   [[nodiscard]] StepResult<Scalar> filter_and_run(const ImuSample<Scalar>& imu, const Setpoint<Scalar>& setpoint,
@@ -233,7 +243,7 @@ class AttitudeLoop {
     StepResult<Scalar> r;
     const LawOutput<Scalar> law = controller_.compute(state, setpoint);
     hook(Stage::law);
-    const Allocation<Scalar> a = allocator_.allocate(controller_.effectiveness(), law.wrench);
+    const Allocation<Scalar> a = allocate(law.wrench);
     if (track_clip && clip_.clipped() != 0u) accumulate_clipped(state.body_rate_rad_s, law, a, dt_s);
     hook(Stage::allocation);
     Status estimator_status = Status::ok;

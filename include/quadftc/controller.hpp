@@ -15,7 +15,8 @@
 /// the required ones (a void_t probe of the member expression and its return type), plus,
 /// where callers want a value either way, a free function that returns a neutral value for
 /// controllers without it (estimates_of). Estimates: `theta_rho_hat()`,
-/// `theta_kappa_hat()` (Vec4) and `theta_max()` (Scalar). A future capability such as a
+/// `theta_kappa_hat()` (Vec4) and `theta_max()` (Scalar). Own allocation:
+/// `allocate(allocator, w)` (has_allocate_v). A future capability such as a
 /// fault report is added the same way: a `has_fault_report_v` probe here and an
 /// `if constexpr` at the one place in AttitudeLoop that uses it.
 
@@ -116,6 +117,16 @@ struct has_estimates<C, Scalar,
                                 std::is_convertible<max_t, Scalar>::value;
 };
 
+template <typename C, typename Scalar, typename = void>
+struct has_allocate : std::false_type {};
+template <typename C, typename Scalar>
+struct has_allocate<C, Scalar,
+                    std::void_t<decltype(std::declval<const C&>().allocate(std::declval<const Allocator<Scalar>&>(),
+                                                                           std::declval<const Vec4<Scalar>&>()))>>
+    : std::is_same<decltype(std::declval<const C&>().allocate(std::declval<const Allocator<Scalar>&>(),
+                                                              std::declval<const Vec4<Scalar>&>())),
+                   Allocation<Scalar>> {};
+
 }  // namespace detail
 
 // Required members, one trait each (AttitudeLoop static_asserts them one by one).
@@ -141,6 +152,14 @@ inline constexpr bool is_controller_v = has_compute_v<C, Scalar> && has_effectiv
 /// The controller estimates faults: theta_rho_hat(), theta_kappa_hat(), theta_max().
 template <typename C, typename Scalar>
 inline constexpr bool has_estimates_v = detail::has_estimates<C, Scalar>::value;
+
+/// The controller allocates its own effectiveness: `Allocation<Scalar> allocate(const
+/// Allocator<Scalar>&, const Vec4<Scalar>& w) const`, the same allocation as
+/// `allocator.allocate(effectiveness(), w)` up to rounding, by a solve that uses what the
+/// controller knows of the structure of its B (AdaptiveFtc: the rank-one form of eq. 15 with
+/// M^-1 computed once). AttitudeLoop calls it when present.
+template <typename C, typename Scalar>
+inline constexpr bool has_allocate_v = detail::has_allocate<C, Scalar>::value;
 
 /// Fault estimates of a controller, zero for a controller without them.
 template <typename Scalar>
