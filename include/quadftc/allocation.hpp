@@ -249,6 +249,11 @@ template <typename Scalar>
 [[nodiscard]] inline Scalar min4(const Vec4<Scalar>& x) noexcept {
   return min_of(min_of(x(0), x(1)), min_of(x(2), x(3)));
 }
+/// Largest entry (detail::max_of), with the NaN behaviour of min4.
+template <typename Scalar>
+[[nodiscard]] inline Scalar max4(const Vec4<Scalar>& x) noexcept {
+  return max_of(max_of(x(0), x(1)), max_of(x(2), x(3)));
+}
 
 template <typename Scalar>
 [[nodiscard]] inline RankOnePieces<Scalar> rank_one_pieces(const MixerInverse<Scalar>& m, const Vec4<Scalar>& alpha,
@@ -581,12 +586,15 @@ class Allocator {
     return Scalar(64) * std::numeric_limits<Scalar>::epsilon() * (hi > Scalar(1) ? hi : Scalar(1));
   }
 
-  /// Every entry of x in [lo, hi] up to speed_tolerance (NaN: false).
+  /// Every entry of x in [lo, hi] up to speed_tolerance (NaN: false). Without a branch per
+  /// entry: the smallest and largest entries (VMINNM/VMAXNM on FPv5, which skip a NaN) against
+  /// the bounds, and finite4 for a NaN entry.
   [[nodiscard]] bool in_range(const Vec4<Scalar>& x) const noexcept {
     const Scalar tol = speed_tolerance();
-    bool in = true;
-    for (int i = 0; i < 4; ++i) in = in && x(i) >= params_.omega_sq_min - tol && x(i) <= params_.omega_sq_max + tol;
-    return in;
+    const bool above = detail::min4(x) >= params_.omega_sq_min - tol;
+    const bool below = detail::max4(x) <= params_.omega_sq_max + tol;
+    return static_cast<bool>(static_cast<unsigned>(above) & static_cast<unsigned>(below) &
+                             static_cast<unsigned>(detail::finite4(x)));
   }
 
   /// The LU path of the rank-one allocate, out of line.
@@ -712,8 +720,9 @@ class Allocator {
                                                  Scalar hi) noexcept {
     const Vec4<Scalar> cap = Scalar(2) * row_l1 * hi;
     Vec4<Scalar> out = w;
-    out(0) = clamp(w(0), -cap(0), cap(0));
-    out(3) = clamp(w(3), -cap(3), cap(3));
+    // w is finite (finite_demand) and cap >= 0: clamp_branchless equals clamp here.
+    out(0) = detail::clamp_branchless(w(0), -cap(0), cap(0));
+    out(3) = detail::clamp_branchless(w(3), -cap(3), cap(3));
     // The common case: roll and pitch within their caps, nothing to scale (w / 1 is w).
     if (!(std::abs(w(1)) > cap(1)) && !(std::abs(w(2)) > cap(2))) return out;
     scale_roll_pitch(cap, w, out);
