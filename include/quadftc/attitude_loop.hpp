@@ -190,6 +190,16 @@ class AttitudeLoop {
     clip_.accumulate(gyro, angular_acceleration<Scalar>(law.g2.template tail<3>(), torque, rate), dt_s);
   }
 
+  // w with controller.effectiveness(): by the controller's own solve when it has one
+  // (has_allocate_v: AdaptiveFtc's rank-one form of eq. 15), else by the allocator's LU path.
+  [[nodiscard]] Allocation<Scalar> allocate(const Vec4<Scalar>& w, YawTrade yaw_trade) const noexcept {
+    if constexpr (has_allocate_v<Controller, Scalar>) {
+      return controller_.allocate(allocator_, w, yaw_trade);
+    } else {
+      return allocator_.allocate(controller_.effectiveness(), w, yaw_trade);
+    }
+  }
+
   // The full step with a valid configuration: filter, then run().
   template <class StageHook>
   [[nodiscard]] StepResult<Scalar> filter_and_run(const ImuSample<Scalar>& imu, const Setpoint<Scalar>& setpoint,
@@ -237,8 +247,7 @@ class AttitudeLoop {
     // from the commanded torque, which the trade's rotors at their limits follow worst, and
     // a tumbling vehicle's thrust does not hold altitude (docs/allocation.md).
     const bool clipped = track_clip && clip_.clipped() != 0u;
-    const Allocation<Scalar> a = allocator_.allocate(controller_.effectiveness(), law.wrench,
-                                                     clipped ? YawTrade::suspended : YawTrade::as_configured);
+    const Allocation<Scalar> a = allocate(law.wrench, clipped ? YawTrade::suspended : YawTrade::as_configured);
     if (clipped) accumulate_clipped(state.body_rate_rad_s, law, a, dt_s);
     hook(Stage::allocation);
     Status estimator_status = Status::ok;
