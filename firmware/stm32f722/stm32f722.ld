@@ -67,7 +67,7 @@ SECTIONS
     *(.text._ZNK7quadftc9AllocatorIfE3fit* .text._ZNK7quadftc9AllocatorIfE18allocate_saturated*)
     *(.text._ZNK7quadftc9AllocatorIfE11closest_yaw* .text._ZNK7quadftc9AllocatorIfE11hold_thrust*)
     *(.text._ZNK7quadftc9AllocatorIfE12zero_yaw_fit*)
-    *(.text._ZNK7quadftc9AllocatorIfE8allocateERKN5Eigen6MatrixIfLi4ELi4ELi0ELi4ELi4EEERKNS3_IfLi4ELi1ELi0ELi4ELi1EEE)
+    *(.text._ZNK7quadftc9AllocatorIfE8allocateERKN5Eigen6MatrixIfLi4ELi4ELi0ELi4ELi4EEERKNS3_IfLi4ELi1ELi0ELi4ELi1EEENS_8YawTradeE)
   } > FLASH
 
   /* The control path; listed before .text so these sections are taken here first. */
