@@ -12,6 +12,7 @@
 
 #include <Eigen/Dense>
 
+#include "quadftc/adaptive_ftc.hpp"
 #include "quadftc/allocation.hpp"
 #include "quadftc/attitude_loop.hpp"
 #include "quadftc/mixer.hpp"
@@ -268,6 +269,33 @@ TYPED_TEST(ReducedAttitudeTyped, SwitchFollowsTheDetectionInput) {
   sw.set_complete_loss(9);  // out of range: ignored, reported
   EXPECT_FALSE(sw.reduced_active());
   EXPECT_TRUE(quadftc::has(sw.status(), quadftc::Status::bad_params));
+}
+
+TYPED_TEST(ReducedAttitudeTyped, SwitchAllocatesWithTheActiveLaw) {
+  using S = TypeParam;
+  const auto v = quadftc::presets::rflysim_x450<S>();
+  const Mat4<S> mix = quadftc::x_mixer(v);
+  using Normal = quadftc::AdaptiveFtc<S>;
+  static_assert(quadftc::has_allocate_v<quadftc::RotorLossSwitch<S, Normal>, S>, "switch forwards allocate()");
+  quadftc::RotorLossSwitch<S, Normal> sw(
+      Normal(v, quadftc::presets::tuned_gains<S>(), quadftc::presets::tuned_adaptation<S>(), mix),
+      quadftc::ReducedAttitude<S>(v, quadftc::default_reduced_attitude_gains<S>(), mix, S(0), 2));
+  const quadftc::Allocator<S> alloc(quadftc::allocator_params(v));
+  const S weight = v.mass_kg * v.gravity_mps2;
+  const Vec4<S> w(weight, S(0.01), S(-0.02), S(0.003));
+  // Normal law: its rank-one allocation, which equals the LU allocation of its B_hat.
+  const auto a = sw.allocate(alloc, w);
+  const auto lu = alloc.allocate(sw.effectiveness(), w);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR(static_cast<double>(a.omega_sq(i)), static_cast<double>(lu.omega_sq(i)),
+                1e-5 * static_cast<double>(v.rotor_speed_max * v.rotor_speed_max));
+  }
+  // Reduced law: the allocator on the reduced law's effectiveness (its healthy M).
+  sw.set_complete_loss(2);
+  const auto r = sw.allocate(alloc, w);
+  const auto r_direct = alloc.allocate(sw.reduced().effectiveness(), w);
+  EXPECT_EQ(r.omega_sq, r_direct.omega_sq);
+  EXPECT_EQ(r.status, r_direct.status);
 }
 
 TYPED_TEST(ReducedAttitudeTyped, SpeedCheckDetectsAStoppedRotorAfterTheHoldAndItsRecovery) {

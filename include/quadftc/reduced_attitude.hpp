@@ -47,7 +47,9 @@
 #include <cmath>
 #include <cstdint>
 
+#include "quadftc/allocation.hpp"
 #include "quadftc/backstepping.hpp"
+#include "quadftc/controller.hpp"
 #include "quadftc/params.hpp"
 #include "quadftc/quaternion.hpp"
 #include "quadftc/status.hpp"
@@ -845,6 +847,16 @@ class RotorLossSwitch {
   }
   [[nodiscard]] const Mat4<Scalar>& effectiveness() const noexcept {
     return reduced_active() ? reduced_.effectiveness() : normal_.effectiveness();
+  }
+  /// The active law's allocation: the normal law's own allocate() when it has one
+  /// (has_allocate_v: AdaptiveFtc's rank-one form of eq. 15), else allocator.allocate on
+  /// effectiveness() (the reduced law's healthy M). AttitudeLoop calls this.
+  [[nodiscard]] Allocation<Scalar> allocate(const Allocator<Scalar>& allocator, const Vec4<Scalar>& w,
+                                            YawTrade yaw_trade = YawTrade::as_configured) const noexcept {
+    if constexpr (has_allocate_v<Normal, Scalar>) {
+      if (!reduced_active()) return normal_.allocate(allocator, w, yaw_trade);
+    }
+    return allocator.allocate(effectiveness(), w, yaw_trade);
   }
   template <typename AllocationT>
   [[nodiscard]] Status adapt(const LawOutput<Scalar>& out, const AllocationT& allocation, Scalar dt_s) noexcept {
