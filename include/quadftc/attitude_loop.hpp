@@ -244,8 +244,9 @@ class AttitudeLoop {
     const LawOutput<Scalar> law = controller_.compute(state, setpoint);
     hook(Stage::law);
     // No yaw-for-thrust trade while a gyro axis is clipped: the missed rotation is rebuilt
-    // from the commanded torque, which the trade's rotors at their limits follow worst, and
-    // a tumbling vehicle's thrust does not hold altitude (docs/allocation.md).
+    // about the clipped axis alone, the trade's rotors at their limits drive pitch and yaw
+    // rates beside it, and a tumbling vehicle's thrust does not hold altitude
+    // (docs/allocation.md "Yaw traded for thrust").
     const bool clipped = track_clip && clip_.clipped() != 0u;
     const Allocation<Scalar> a = allocate(law.wrench, clipped ? YawTrade::suspended : YawTrade::as_configured);
     if (clipped) accumulate_clipped(state.body_rate_rad_s, law, a, dt_s);
