@@ -92,6 +92,23 @@ if(QUADFTC_BUILD_TESTS)
       set_tests_properties(sim_cli_exp1_${indi}_metrics_match_csv PROPERTIES DEPENDS sim_cli_exp1_${indi})
     endforeach()
 
+    # Yaw traded for thrust (the default) against --no-yaw-trade on speed-loss (attitude mode,
+    # composite law): only the trade holds altitude (check_yaw_trade.py).
+    foreach(trade trade no_trade)
+      set(trade_flag "")
+      if(trade STREQUAL "no_trade")
+        set(trade_flag "--no-yaw-trade")
+      endif()
+      add_test(NAME sim_cli_speed_loss_${trade}
+        COMMAND quadftc-sim --scenario speed-loss --controller adaptive --preset tuned ${trade_flag}
+                --out ${sim_out}/speed_loss_${trade} --seed 1 --duration 12)
+    endforeach()
+    add_test(NAME sim_cli_yaw_trade_holds_altitude
+      COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_yaw_trade.py
+              ${sim_out}/speed_loss_trade ${sim_out}/speed_loss_no_trade)
+    set_tests_properties(sim_cli_yaw_trade_holds_altitude PROPERTIES
+      DEPENDS "sim_cli_speed_loss_trade;sim_cli_speed_loss_no_trade")
+
     # The switching loop (sim/spinning_flight.hpp): metrics.json recomputed from the CSV.
     # X450: rotor 1 lost at 5 s is reported and the reduced law is on within 50 ms; exp1's
     # partial fault switches nothing and costs less than 0.5 m; the paper's testbed reports

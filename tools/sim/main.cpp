@@ -75,6 +75,7 @@ struct Options {
   double gyro_noise_scale = 1.0; // factor on the gyro noise density of the IMU model
   bool altitude = false;
   bool no_mag = false;
+  bool no_yaw_trade = false;     // AllocatorParams::trade_yaw_for_thrust = false
   bool imu_given = false;
   bool preset_given = false;
   long log_every = 5;
@@ -134,6 +135,8 @@ int parse(int argc, char** argv, Options& o) {
       ->excludes(file);
   app.add_flag("--altitude", o.altitude, "close the altitude loop (ControlMode::altitude_attitude)");
   app.add_flag("--no-mag", o.no_mag, "6-axis filter (no magnetometer)");
+  app.add_flag("--no-yaw-trade", o.no_yaw_trade,
+               "allocator keeps zero yaw torque when the collective does not fit (docs/allocation.md)");
   auto* preset = app.get_option("--preset");
   auto* imu = app.add_option("--imu", o.imu, "IMU model")->check(CLI::IsMember({"mpu9250", "uncalibrated", "ideal"}));
   app.add_option("--scalar", o.scalar, "floating-point type of the loop")->check(CLI::IsMember({"float", "double"}));
@@ -303,6 +306,7 @@ int run(const Options& o, const Resolved<S>& rv, Controller controller) {
   js["imu"] = rv.imu;
   js["magnetometer"] = rv.use_mag;
   js["drag_per_s"] = num(static_cast<double>(cfg.drag_per_s));
+  js["yaw_trade"] = cfg.trade_yaw_for_thrust;
   js["fault_rotor"] = o.fault_rotor;
   js["fault_factor"] = o.fault_rotor > 0 ? num(o.fault_factor) : nlohmann::ordered_json();
   js["motor_time_constant_s"] = o.motor_tau_s > 0.0 ? num(o.motor_tau_s) : nlohmann::ordered_json();
@@ -391,6 +395,7 @@ int run_switching(const Options& o, const std::string& vehicle, const quadftc::s
   if (file && !file->mismatch.none()) return refuse("model mismatch");
   if (o.preset_given && o.preset != "tuned") return refuse("the paper's gain preset (tuned gains only)");
   if (o.no_mag || (file && !file->use_mag)) return refuse("the 6-axis filter");
+  if (o.no_yaw_trade) return refuse("--no-yaw-trade");
   if (o.sigma_rho >= 0.0 || o.sigma_kappa >= 0.0) return refuse("adaptation gains (its laws do not adapt)");
   const S t_af = std::isfinite(sc.fault_time_s) ? sc.fault_time_s : sc.duration_s;
   const bool x450 = vehicle == "rflysim-x450";
@@ -572,6 +577,7 @@ int dispatch(const Options& o) {
   }
   rv.cfg.imu.gyro_noise_density *= static_cast<S>(o.gyro_noise_scale);
   if (o.drag_per_s >= 0.0) rv.cfg.drag_per_s = static_cast<S>(o.drag_per_s);
+  if (o.no_yaw_trade) rv.cfg.trade_yaw_for_thrust = false;
   rv.settings.paper_preset = rv.preset == "paper";
   rv.settings.altitude = rv.altitude;
   if (o.sigma_rho >= 0.0) rv.settings.sigma_rho = o.sigma_rho;
