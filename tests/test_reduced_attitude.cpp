@@ -279,7 +279,9 @@ TYPED_TEST(ReducedAttitudeTyped, SwitchAllocatesWithTheActiveLaw) {
   static_assert(quadftc::has_allocate_v<quadftc::RotorLossSwitch<S, Normal>, S>, "switch forwards allocate()");
   quadftc::RotorLossSwitch<S, Normal> sw(
       Normal(v, quadftc::presets::tuned_gains<S>(), quadftc::presets::tuned_adaptation<S>(), mix),
-      quadftc::ReducedAttitude<S>(v, quadftc::default_reduced_attitude_gains<S>(), mix, S(0), 2));
+      // The reduced law gets a mixer 10 % stronger than the normal law's, so the two modes
+      // allocate with different B and the reduced-mode check below tells them apart.
+      quadftc::ReducedAttitude<S>(v, quadftc::default_reduced_attitude_gains<S>(), (S(1.1) * mix).eval(), S(0), 2));
   const quadftc::Allocator<S> alloc(quadftc::allocator_params(v));
   const S weight = v.mass_kg * v.gravity_mps2;
   const Vec4<S> w(weight, S(0.01), S(-0.02), S(0.003));
@@ -296,6 +298,8 @@ TYPED_TEST(ReducedAttitudeTyped, SwitchAllocatesWithTheActiveLaw) {
   const auto r_direct = alloc.allocate(sw.reduced().effectiveness(), w);
   EXPECT_EQ(r.omega_sq, r_direct.omega_sq);
   EXPECT_EQ(r.status, r_direct.status);
+  // Not the normal law's allocation: its weaker M needs 1.1x the squared speeds.
+  EXPECT_GT(static_cast<double>((a.omega_sq - r.omega_sq).norm()), 1e-3 * static_cast<double>(a.omega_sq.norm()));
 }
 
 TYPED_TEST(ReducedAttitudeTyped, SpeedCheckDetectsAStoppedRotorAfterTheHoldAndItsRecovery) {
