@@ -1,5 +1,6 @@
 // Tests of backstepping.hpp: the wrench against a hand computation, the Lyapunov
-// derivative against -alpha^T C D alpha - z^T K z (numerical derivative along the plant),
+// derivative against -alpha^T C D alpha - z^T K z (numerical derivative along the plant,
+// also with a moving reference and its feed-forward),
 // monotone V and convergence along RK4 trajectories from a sweep of start/goal pairs, the
 // linearised step response of the tuned preset, Remark 6 hysteresis, and bad input.
 
@@ -302,6 +303,150 @@ TYPED_TEST(BacksteppingTest, SweepConvergesWithMonotoneLyapunov) {
   }
 }
 
+// A moving reference with a closed form (written here, not taken from the library):
+// q_d(t) = exp(n1 a sin t) (x) exp(n2 b t). With A = exp(n1 a sin t), B = exp(n2 b t):
+// omega_d = R_B^T n1 a cos t + n2 b and omega_d_dot = R_B^T n1 (-a sin t) - (n2 b) x R_B^T n1 a cos t.
+template <typename S>
+Setpoint<S> moving_reference(S t) {
+  // Tilt stays below 40 deg (n2 is 8 deg off the vertical, a = 0.4 rad), so U never needs the R33 floor.
+  const Vec3<S> n1 = Vec3<S>(S(1), S(0.5), S(0)).normalized();
+  const Vec3<S> n2 = Vec3<S>(S(0.1), S(-0.1), S(1)).normalized();
+  const S a = S(0.4), b = S(0.8);
+  const Quat<S> qa = quadftc::quat_exp<S>(n1 * (a * std::sin(t)));
+  const Quat<S> qb = quadftc::quat_exp<S>(n2 * (b * t));
+  const quadftc::Mat3<S> rbt = qb.toRotationMatrix().transpose();
+  Setpoint<S> sp;
+  sp.attitude = qa * qb;
+  sp.position_z_m = S(-2);
+  const Vec3<S> wa = rbt * n1 * (a * std::cos(t));
+  sp.body_rate_rad_s = wa + n2 * b;
+  sp.body_accel_rad_s2 = rbt * n1 * (-a * std::sin(t)) - (n2 * b).cross(wa);
+  return sp;
+}
+
+// The closed form itself: omega_d against 2 vec(q_d(t)^* q_d(t + h)) / h-type central
+// differences, omega_d_dot against the central difference of omega_d.
+TYPED_TEST(BacksteppingTest, MovingReferenceOfTheTestsIsConsistent) {
+  using S = TypeParam;
+  const S h = per_type<S>(1e-3, 1e-5);
+  for (const S t : {S(0), S(0.7), S(2.3)}) {
+    const Setpoint<S> sp = moving_reference<S>(t);
+    const Quat<S> dq = moving_reference<S>(t - h).attitude.conjugate() * moving_reference<S>(t + h).attitude;
+    // vec(dq) = sin(|w| h) w / |w| about the midpoint: ~ h omega_d to O(h^2) after the midpoint shift.
+    const Vec3<S> w_num = dq.vec() / h;
+    EXPECT_LE((w_num - sp.body_rate_rad_s).norm(), per_type<S>(2e-3, 1e-7)) << t;
+    const Vec3<S> a_num = (moving_reference<S>(t + h).body_rate_rad_s - moving_reference<S>(t - h).body_rate_rad_s) /
+                          (S(2) * h);
+    EXPECT_LE((a_num - sp.body_accel_rad_s2).norm(), per_type<S>(2e-3, 1e-7)) << t;
+  }
+}
+
+// With a moving reference the Lyapunov derivative keeps its closed form
+// -alpha^T C D alpha - z^T K z: V(t + h) and V(t - h) along the plant AND the reference.
+TYPED_TEST(BacksteppingTest, LyapunovDerivativeWithMovingReferenceMatchesClosedForm) {
+  using S = TypeParam;
+  const BacksteppingGains<S> g{S(1.5), S(40), {S(2), S(9), S(7), S(3)}, {S(3), S(11), S(13), S(4)}};
+  BacksteppingLaw<S> law(this->vehicle, g, this->altitude_options());
+  const Plant<S> plant = testbed_plant<S>();
+  const S h = per_type<S>(2e-3, 1e-6);
+  int checked = 0;
+  int missed = 0;  // samples where the law without feed-forward misses the closed form
+  for (int i = 0; i < 40; ++i) {
+    const S t = S(0.25) * S(i);
+    const Setpoint<S> sp = moving_reference<S>(t);
+    const Quat<S> q = sp.attitude * quadftc::quat_exp<S>(this->random_vec(1.0));
+    const VehicleState<S> x = state_of<S>(q, this->random_vec(2.0), S(-2) + this->random_vec(1.0).x(),
+                                          this->random_vec(1.0).y());
+    const LawOutput<S> out = law.compute(x, sp);
+    if (quadftc::has(out.status, Status::tilt_limited)) continue;
+    ++checked;
+    const auto d = plant.derivative(x, out.wrench);
+    const S vp = law.lyapunov(law.compute(Plant<S>::advance(x, d, h), moving_reference<S>(t + h)));
+    const S vm = law.lyapunov(law.compute(Plant<S>::advance(x, d, -h), moving_reference<S>(t - h)));
+    const S v_dot = (vp - vm) / (S(2) * h);
+    const Vec4<S> c(S(1.5), S(40), S(40), S(40)), dd(S(2), S(9), S(7), S(3)), k(S(3), S(11), S(13), S(4));
+    const S expected = -(out.stabilising.cwiseProduct(c).cwiseProduct(dd).dot(out.stabilising)) -
+                       out.z.cwiseProduct(k).dot(out.z);
+    EXPECT_NEAR(v_dot, expected, per_type<S>(2e-2, 1e-6) * (S(1) + std::abs(expected))) << i;
+    // Without the feed-forward the same derivative misses the closed form.
+    Setpoint<S> frozen = sp;
+    frozen.body_rate_rad_s.setZero();
+    frozen.body_accel_rad_s2.setZero();
+    const LawOutput<S> out0 = law.compute(x, frozen);
+    const auto d0 = plant.derivative(x, out0.wrench);
+    const S v0p = law.lyapunov(law.compute(Plant<S>::advance(x, d0, h), moving_reference<S>(t + h)));
+    const S v0m = law.lyapunov(law.compute(Plant<S>::advance(x, d0, -h), moving_reference<S>(t - h)));
+    const S expected0 = -(out0.stabilising.cwiseProduct(c).cwiseProduct(dd).dot(out0.stabilising)) -
+                        out0.z.cwiseProduct(k).dot(out0.z);
+    if (std::abs((v0p - v0m) / (S(2) * h) - expected0) > per_type<S>(2e-2, 1e-6) * (S(1) + std::abs(expected0))) {
+      ++missed;  // the check above would fail here
+    }
+  }
+  EXPECT_GE(checked, 25);
+  EXPECT_GE(2 * missed, checked);
+}
+
+// RK4 closed loop on the moving reference (the law sees the reference at each stage time).
+template <typename S, typename Law>
+VehicleState<S> rk4_tracking(const Plant<S>& plant, Law& law, const VehicleState<S>& x, S t, S h, bool feed_forward) {
+  const auto ref = [&](S tt) {
+    Setpoint<S> sp = moving_reference<S>(tt);
+    if (!feed_forward) {
+      sp.body_rate_rad_s.setZero();
+      sp.body_accel_rad_s2.setZero();
+    }
+    return sp;
+  };
+  const auto k1 = plant.derivative(x, law.compute(x, ref(t)).wrench);
+  const VehicleState<S> x2 = Plant<S>::advance(x, k1, h / S(2));
+  const auto k2 = plant.derivative(x2, law.compute(x2, ref(t + h / S(2))).wrench);
+  const VehicleState<S> x3 = Plant<S>::advance(x, k2, h / S(2));
+  const auto k3 = plant.derivative(x3, law.compute(x3, ref(t + h / S(2))).wrench);
+  const VehicleState<S> x4 = Plant<S>::advance(x, k3, h);
+  const auto k4 = plant.derivative(x4, law.compute(x4, ref(t + h)).wrench);
+  typename Plant<S>::Deriv sum;
+  sum.pz = (k1.pz + S(2) * k2.pz + S(2) * k3.pz + k4.pz) / S(6);
+  sum.vz = (k1.vz + S(2) * k2.vz + S(2) * k3.vz + k4.vz) / S(6);
+  sum.q = (k1.q + S(2) * k2.q + S(2) * k3.q + k4.q) / S(6);
+  sum.w = (k1.w + S(2) * k2.w + S(2) * k3.w + k4.w) / S(6);
+  VehicleState<S> y = Plant<S>::advance(x, sum, h);
+  y.attitude.normalize();
+  return y;
+}
+
+// Along the tracking closed loop V never increases and the vehicle converges onto the moving
+// reference (attitude and body rate = omega_d); with the rates zeroed the same law lags.
+TYPED_TEST(BacksteppingTest, TracksAMovingReferenceWithMonotoneLyapunov) {
+  using S = TypeParam;
+  BacksteppingLaw<S> law(this->vehicle, this->gains, this->altitude_options());
+  BacksteppingLaw<S> lagging(this->vehicle, this->gains, this->altitude_options());
+  const Plant<S> plant = testbed_plant<S>();
+  const S dt = S(1e-3);
+  VehicleState<S> x = state_of<S>(euler_deg<S>(20, -10, 30), Vec3<S>(S(0.5), S(-0.5), S(0.2)), S(-1), S(0));
+  VehicleState<S> y = x;
+  const S v0 = law.lyapunov(law.compute(x, moving_reference<S>(S(0))));
+  S v_prev = v0;
+  S worst_increase = S(0);
+  S lag_worst = S(0);
+  for (int n = 0; n < 8000; ++n) {
+    const S t = dt * S(n);
+    x = rk4_tracking(plant, law, x, t, dt, true);
+    y = rk4_tracking(plant, lagging, y, t, dt, false);
+    const S v = law.lyapunov(law.compute(x, moving_reference<S>(t + dt)));
+    worst_increase = std::max(worst_increase, v - v_prev);
+    v_prev = v;
+    if (n >= 4000) lag_worst = std::max(lag_worst, attitude_distance(y.attitude, moving_reference<S>(t + dt).attitude));
+  }
+  const Setpoint<S> end = moving_reference<S>(dt * S(8000));
+  EXPECT_LE(worst_increase, per_type<S>(1e-5, 1e-11) * v0);
+  EXPECT_LT(v_prev, per_type<S>(1e-6, 1e-9) * v0);
+  EXPECT_LT(attitude_distance(x.attitude, end.attitude), S(1e-3));
+  EXPECT_LT((x.body_rate_rad_s - end.body_rate_rad_s).norm(), S(1e-3));
+  EXPECT_NEAR(x.position_z_m, S(-2), S(1e-3));
+  // Regulation to the same moving q_d lags by about omega_d / d (|omega_d| ~ 1 rad/s, d = 2 on yaw).
+  EXPECT_GT(lag_worst, S(0.02));
+}
+
 // The altitude channel converges too (full mode), from 1 m below the setpoint and moving.
 TYPED_TEST(BacksteppingTest, AltitudeAndAttitudeConverge) {
   using S = TypeParam;
@@ -485,6 +630,15 @@ TYPED_TEST(BacksteppingTest, BadInputGivesFiniteOutputAndFlags) {
   EXPECT_FALSE(quadftc::has(out.status, Status::bad_state));
   EXPECT_EQ(out.z(0), S(0));
   EXPECT_NEAR(out.error.w(), q.w(), per_type<S>(1e-6, 1e-14));
+  // Non-finite reference rate or acceleration: flagged and used as zero (regulation).
+  const LawOutput<S> regulated = law.compute(state_of<S>(q, Vec3<S>(S(0.1), S(0), S(0)), S(-1), S(0)), sp);
+  for (int bad = 0; bad < 2; ++bad) {
+    Setpoint<S> moving = sp;
+    (bad == 0 ? moving.body_rate_rad_s : moving.body_accel_rad_s2) = Vec3<S>(S(0.3), nan, S(0));
+    out = law.compute(state_of<S>(q, Vec3<S>(S(0.1), S(0), S(0)), S(-1), S(0)), moving);
+    EXPECT_TRUE(quadftc::has(out.status, Status::bad_setpoint)) << bad;
+    EXPECT_LE((out.wrench - regulated.wrench).norm(), per_type<S>(1e-6, 1e-13)) << bad;
+  }
 }
 
 // Invalid configuration is refused, never replaced (docs/design.md §10): the law reports

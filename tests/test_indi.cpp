@@ -83,6 +83,33 @@ TYPED_TEST(IndiTest, FirstStepIsJTimesNu) {
   EXPECT_NEAR(out.g2(1), S(1) / S(1.04e-3), per_type<S>(1e-2, 1e-9));
 }
 
+// Reference feed-forward on the first step: nu damps omega - R_e^T omega_d and adds
+// R_e^T omega_d_dot (R_e of q_e = q_d^* q, from Eigen here), so with omega = R_e^T omega_d the
+// torque is the one of omega = 0 and a constant q_d plus J R_e^T omega_d_dot.
+TYPED_TEST(IndiTest, FirstStepFeedsTheReferenceForward) {
+  using S = TypeParam;
+  const Quat<S> qd = quadftc::from_euler_zyx<S>(S(-0.2), S(0.1), S(0.4));
+  const Quat<S> q = qd * this->tilted();
+  const quadftc::Mat3<S> ret = (qd.conjugate() * q).toRotationMatrix().transpose();
+  Setpoint<S> moving{qd, S(0)};
+  moving.body_rate_rad_s = Vec3<S>(S(0.3), S(0.5), S(-0.6));
+  moving.body_accel_rad_s2 = Vec3<S>(S(1.5), S(-2.5), S(0.8));
+  IndiAttitude<S> a(this->vehicle, this->hand_gains(), this->M);
+  IndiAttitude<S> b(this->vehicle, this->hand_gains(), this->M);
+  const LawOutput<S> ff = a.compute(VehicleState<S>{q, ret * moving.body_rate_rad_s, S(0), S(0)}, moving);
+  const LawOutput<S> still = b.compute(VehicleState<S>{q, Vec3<S>::Zero(), S(0), S(0)}, Setpoint<S>{qd, S(0)});
+  ASSERT_EQ(ff.status, Status::ok);
+  const Vec3<S> J(this->vehicle.inertia_kgm2[0], this->vehicle.inertia_kgm2[1], this->vehicle.inertia_kgm2[2]);
+  const Vec3<S> expected = still.wrench.template tail<3>() + J.cwiseProduct(ret * moving.body_accel_rad_s2);
+  EXPECT_LE((ff.wrench.template tail<3>() - expected).norm(), per_type<S>(1e-7, 1e-15));
+  // A non-finite reference rate: flagged, used as zero.
+  moving.body_rate_rad_s.x() = std::numeric_limits<S>::quiet_NaN();
+  IndiAttitude<S> c(this->vehicle, this->hand_gains(), this->M);
+  const LawOutput<S> bad = c.compute(VehicleState<S>{q, Vec3<S>::Zero(), S(0), S(0)}, moving);
+  EXPECT_TRUE(quadftc::has(bad.status, Status::bad_setpoint));
+  EXPECT_LE((bad.wrench - still.wrench).norm(), per_type<S>(1e-7, 1e-15));
+}
+
 // Second step, dt = 2 ms: the rotor model moves each speed by (1 - exp(-dt/tau)) toward
 // sqrt(omega_sq); both filters take one backward-Euler step from rest,
 // y'+ = dt w^2 (u - y) / (1 + 2 zeta w dt + w^2 dt^2), y+ = y + dt y'+, w = 2 pi 25 rad/s;

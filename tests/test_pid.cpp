@@ -87,6 +87,29 @@ TYPED_TEST(PidTest, WrenchEqualsHandComputation) {
               per_type<S>(1e-6, 1e-12));
 }
 
+// Rate feed-forward: a body rate equal to the reference's, R_e^T omega_d (R_e of q_e =
+// q_d^* q, from Eigen here), leaves no damping torque, and the reference acceleration adds
+// J R_e^T omega_d_dot: tau(omega = R_e^T omega_d, moving) = tau(omega = 0, constant q_d) +
+// J R_e^T omega_d_dot.
+TYPED_TEST(PidTest, RateFeedForwardCancelsDampingOfTheReferenceRate) {
+  using S = TypeParam;
+  const Quat<S> qd = quadftc::from_euler_zyx<S>(S(0.1), S(0.2), S(-0.3));
+  const Quat<S> q = qd * quadftc::from_euler_zyx<S>(S(0.15), S(-0.05), S(0.1));
+  const quadftc::Mat3<S> ret = (qd.conjugate() * q).toRotationMatrix().transpose();
+  Setpoint<S> moving{qd, S(0)};
+  moving.body_rate_rad_s = Vec3<S>(S(0.4), S(-0.7), S(1.1));
+  moving.body_accel_rad_s2 = Vec3<S>(S(-2), S(3), S(0.5));
+  PidAttitude<S> a(this->vehicle, this->gains, this->M);
+  PidAttitude<S> b(this->vehicle, this->gains, this->M);
+  const LawOutput<S> ff = a.compute(VehicleState<S>{q, ret * moving.body_rate_rad_s, S(0), S(0)}, moving);
+  const LawOutput<S> still = b.compute(VehicleState<S>{q, Vec3<S>::Zero(), S(0), S(0)}, Setpoint<S>{qd, S(0)});
+  ASSERT_EQ(ff.status, Status::ok);
+  const Vec3<S> J(this->vehicle.inertia_kgm2[0], this->vehicle.inertia_kgm2[1], this->vehicle.inertia_kgm2[2]);
+  const Vec3<S> expected = still.wrench.template tail<3>() + J.cwiseProduct(ret * moving.body_accel_rad_s2);
+  EXPECT_LE((ff.wrench.template tail<3>() - expected).norm(), per_type<S>(1e-7, 1e-15));
+  EXPECT_GT((ret * moving.body_accel_rad_s2).norm(), S(1));  // the check is not trivially zero
+}
+
 TYPED_TEST(PidTest, IntegratorIsClampedAndHeldWhileSaturated) {
   using S = TypeParam;
   PidAttitude<S> pid(this->vehicle, this->gains, this->M);

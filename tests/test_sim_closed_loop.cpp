@@ -53,6 +53,63 @@ TYPED_TEST(SimClosedLoopTest, SetpointScheduleInterpolatesKnots) {
   EXPECT_NEAR(q.x(), std::sin(S(2.5) * d2r), per_type<S>(1e-6, 1e-14));
 }
 
+// The schedule's feed-forward against numerical derivatives of its own q_d(t): omega_d from
+// the central difference 2 vec(q_d(t - h)^* q_d(t + h)) / (2 h), its derivative from the
+// central difference of omega_d, inside a segment where roll, pitch and yaw all move.
+TYPED_TEST(SimClosedLoopTest, SetpointFeedForwardIsTheDerivativeOfTheSchedule) {
+  using S = TypeParam;
+  SetpointSchedule<S> sp;
+  sp.knots[0] = SetpointKnot<S>{S(1), S(0.1), S(-0.2), S(0.3), S(0)};
+  sp.knots[1] = SetpointKnot<S>{S(3), S(0.6), S(0.4), S(-0.9), S(0)};
+  sp.knot_count = 2;
+  const S h = quadftc::test::per_type<S>(2e-3, 1e-5);
+  for (const S t : {S(1.3), S(2), S(2.8)}) {
+    const quadftc::Setpoint<S> x = sp.at(t);
+    const quadftc::Quat<S> dq = sp.at(t - h).attitude.conjugate() * sp.at(t + h).attitude;
+    EXPECT_LE((dq.vec() / h - x.body_rate_rad_s).norm(), per_type<S>(1e-3, 1e-8)) << t;
+    const quadftc::Vec3<S> a = (sp.at(t + h).body_rate_rad_s - sp.at(t - h).body_rate_rad_s) / (S(2) * h);
+    EXPECT_LE((a - x.body_accel_rad_s2).norm(), per_type<S>(2e-3, 1e-7)) << t;
+    EXPECT_GT(x.body_accel_rad_s2.norm(), S(0.05));  // not a trivial zero
+    // Off: the same q_d, no rates.
+    const quadftc::Setpoint<S> off = sp.at(t, false);
+    EXPECT_EQ(off.attitude.coeffs(), x.attitude.coeffs());
+    EXPECT_EQ(off.body_rate_rad_s.norm(), S(0));
+    EXPECT_EQ(off.body_accel_rad_s2.norm(), S(0));
+  }
+  // Before the first knot and after the last: hold, no rates.
+  EXPECT_EQ(sp.at(S(0.5)).body_rate_rad_s.norm(), S(0));
+  EXPECT_EQ(sp.at(S(4)).body_rate_rad_s.norm(), S(0));
+}
+
+// The 10 deg/s roll ramp of the campaign's manoeuvre: with the feed-forward the nominal law
+// follows it with a fraction of the lag it has without (regulation to the moving q_d lags by
+// about omega_d / d).
+TYPED_TEST(SimClosedLoopTest, FeedForwardRemovesTheRampLag) {
+  using S = TypeParam;
+  auto sc = hover_scenario<S>(S(2));
+  const S d2r = quadftc::Constants<S>::deg_to_rad();
+  sc.setpoint.knots[0] = SetpointKnot<S>{S(0.5), S(0), S(0), S(0), S(0)};
+  sc.setpoint.knots[1] = SetpointKnot<S>{S(1.5), S(10) * d2r, S(0), S(0), S(0)};
+  sc.setpoint.knot_count = 2;
+  S lag[2] = {S(0), S(0)};  // mean signed roll error [deg] (the sensor noise averages out)
+  for (int ff = 0; ff < 2; ++ff) {
+    auto cfg = quadftc::sim::default_config<S>(sc, 3u);
+    cfg.reference_feed_forward = ff == 1;
+    quadftc::sim::ClosedLoop<S, quadftc::NominalBackstepping<S>> loop(cfg, quadftc::sim::make_nominal<S>(false, false));
+    loop.run_until(S(1.0));
+    for (int i = 0; i < 400; ++i) {  // t in [1.0, 1.4]: mid-ramp, past the start transient
+      (void)loop.step();
+      const quadftc::Quat<S> d = loop.setpoint().attitude.conjugate() * loop.plant().state().attitude;
+      lag[ff] += S(2) * d.x() * (d.w() < S(0) ? S(-1) : S(1)) / d2r / S(400);
+    }
+  }
+  // Without: at least the rigid-body lag r_1 = -omega_d / (d + c2 / k) of the steady ramp,
+  // 2 r_1 = -0.62 deg with the tuned preset (d = 31, c2 = 16, k = 16 on roll, omega_d =
+  // 10 deg/s); the motors and the filter add to it.
+  EXPECT_LT(lag[0], S(-0.6));
+  EXPECT_LT(std::abs(lag[1]), S(0.25) * std::abs(lag[0])) << lag[1] << " " << lag[0];
+}
+
 TYPED_TEST(SimClosedLoopTest, AltitudeLossIsLargestDropAfterReference) {
   using S = TypeParam;
   quadftc::sim::AltitudeLossAccumulator<S> acc(S(1));

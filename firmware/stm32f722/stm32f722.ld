@@ -59,10 +59,13 @@ SECTIONS
    * Eigen matrix-vector kernel of its covariance update, the allocator's saturation fit
    * path (taken only when a rotor saturates) and its LU path allocate(B, w), which
    * AdaptiveFtc's rank-one allocation (eq. 15) falls back to only for a lost rotor or a
-   * vanishing Sherman-Morrison denominator (docs/allocation.md "Rank-one solve"). */
+   * vanishing Sherman-Morrison denominator (docs/allocation.md "Rank-one solve"). Also the
+   * gradient-law update of the estimator image's AdaptiveFtc, which that image never runs:
+   * it flies the composite law (AdaptationMethod::automatic), whose update is adapt_general. */
   .text_flash_path :
   {
     *(.text._ZN7quadftc14FaultEstimator* .text._ZNK7quadftc14FaultEstimator*)
+    *(.text._ZN7quadftc11AdaptiveFtcIfLNS_10EstimationE1EE14adapt_gradient*)
     *(.text._ZN5Eigen8internal29general_matrix_vector_product*)
     *(.text._ZNK7quadftc9AllocatorIfE3fit* .text._ZNK7quadftc9AllocatorIfE18allocate_saturated*)
     *(.text._ZNK7quadftc9AllocatorIfE11closest_yaw* .text._ZNK7quadftc9AllocatorIfE11hold_thrust*)

@@ -8,11 +8,15 @@
 /// - q = (r0, r), scalar first, Hamilton product, body to inertial. Eigen: r0 = w(), r = vec().
 /// - omega: body rate [rad/s] in FRD. U: total thrust [N] along -z_B. tau [N m] in FRD.
 /// - Setpoints enter through the error quaternion q_e = q_d^* (x) q (docs/design.md §7.5); the
-///   paper's law is the case q_d = (1, 0, 0, 0). q_e obeys eq. (9) for constant q_d.
+///   paper's law is the case q_d = (1, 0, 0, 0). q_e obeys eq. (9) for constant q_d, and
+///   with omega replaced by omega_e (below) for a moving one.
 /// - Wrench w = (U, tau_phi, tau_theta, tau_psi) = g2^-1 v with
 ///   v = -f2 + D alpha_dot + C alpha - K z, alpha = -(p_z - p_zd, r_e),
-///   z = (v_z + d1 (p_z - p_zd), omega + diag(d2..d4) r_e),
-///   alpha_dot = -(v_z, 1/2 (r0 I + S(r)) omega), f2 = (g, -J^-1 (omega x J omega)),
+///   z = (v_z + d1 (p_z - p_zd), omega_e + diag(d2..d4) r_e),
+///   alpha_dot = -(v_z, 1/2 (r0 I + S(r)) omega_e), f2 = (g, -J^-1 (omega x J omega)),
+///   omega_e = omega - R_e^T omega_d, and the attitude rows of v gain the reference's
+///   R_e^T omega_d_dot - omega_e x R_e^T omega_d (zero for the paper's constant q_d;
+///   docs/theory.md, "Reference feed-forward"),
 ///   g2 = diag(-R33/m, 1/J1, 1/J2, 1/J3)   (signs restored in docs/design.md §5).
 /// - Lyapunov function V = c1/2 (p_z - p_zd)^2 + c2 ((1 - r0)^2 + r^T r) + 1/2 z^T z, with
 ///   V_dot = -alpha^T C D alpha - z^T K z on the unsaturated, fault-free closed loop.
@@ -131,7 +135,8 @@ class BacksteppingLaw {
 
   /// Wrench demand w = g2^-1 v for the state and setpoint.
   /// U = -m v1 / max(R33, min_r33) (tilt_limited when the floor acts) and
-  /// tau = omega x J omega + J (D' alpha_dot' + c2 alpha' - K' z'), primes = attitude rows.
+  /// tau = omega x J omega + J (D' alpha_dot' + c2 alpha' - K' z' + R_e^T omega_d_dot -
+  /// omega_e x R_e^T omega_d), primes = attitude rows.
   /// In attitude mode p_z, v_z are ignored: z1 = 0 and U = m g / R33.
   /// @note Eqs. (25)-(26) of the paper with the signs of docs/design.md §5.
   [[nodiscard]] LawOutput<Scalar> compute(const VehicleState<Scalar>& state,
@@ -150,6 +155,10 @@ class BacksteppingLaw {
     const Scalar r0 = qe.w();
     const Vec3<Scalar> r = qe.vec();
     const Vec3<Scalar>& body_rate_rad_s = x.body_rate_rad_s;  // omega
+    // Reference feed-forward: the error kinematics run on omega_e = omega - R_e^T omega_d
+    // (zero omega_d: omega_e = omega, the paper's law).
+    const detail::BodyReference<Scalar> ref = detail::body_reference(qe, sp);
+    const Vec3<Scalar> rate_error = body_rate_rad_s - ref.rate;  // omega_e
 
     // Attitude mode: sanitize_state set p_z = p_zd and v_z = 0 (Section 4).
     const Scalar e_z = x.position_z_m - sp.position_z_m;
@@ -160,15 +169,17 @@ class BacksteppingLaw {
     const Vec3<Scalar> d_att = d_.template tail<3>();
     const Vec3<Scalar> k_att = k_.template tail<3>();
     out.z(0) = v_z + d_(0) * e_z;
-    out.z.template tail<3>() = body_rate_rad_s + d_att.cwiseProduct(r);
+    out.z.template tail<3>() = rate_error + d_att.cwiseProduct(r);
     const Scalar alpha_dot_z = -v_z;
-    const Vec3<Scalar> alpha_dot_att = Scalar(-0.5) * (r0 * body_rate_rad_s + r.cross(body_rate_rad_s));
+    const Vec3<Scalar> alpha_dot_att = Scalar(-0.5) * (r0 * rate_error + r.cross(rate_error));
 
     // Eq. (25): v = -f2 + D alpha_dot + C alpha - K z.
     const Scalar v1 = -body_.gravity_mps2 + d_(0) * alpha_dot_z + c1_ * out.stabilising(0) - k_(0) * out.z(0);
     const Vec3<Scalar> jw = body_.inertia_kgm2.cwiseProduct(body_rate_rad_s);
+    // The attitude rows of v, plus d/dt (R_e^T omega_d) so that z_dot keeps its fault-free form.
     const Vec3<Scalar> v_att_ff = d_att.cwiseProduct(alpha_dot_att) + c2_ * out.stabilising.template tail<3>() -
-                                  k_att.cwiseProduct(out.z.template tail<3>());
+                                  k_att.cwiseProduct(out.z.template tail<3>()) + ref.accel -
+                                  rate_error.cross(ref.rate);
 
     const Scalar r33_measured = quadftc::r33<Scalar>(x.attitude);
     const Scalar r33_used = detail::floor_r33(r33_measured, options_.min_r33, st);

@@ -39,11 +39,15 @@ struct VehicleState {
   Scalar velocity_z_mps = Scalar(0);  ///< v_z, NED down [m/s]; ignored in attitude mode
 };
 
-/// Commanded attitude q_d and altitude p_zd (NED down [m]).
+/// Commanded attitude q_d and altitude p_zd (NED down [m]), and the reference's own motion
+/// for feed-forward: q_d_dot = 1/2 q_d (x) (0, omega_d) (docs/theory.md, "Reference
+/// feed-forward"). Both rates zero (the default) is the paper's regulation to a constant q_d.
 template <typename Scalar>
 struct Setpoint {
   Quat<Scalar> attitude;  ///< q_d, body to NED
   Scalar position_z_m = Scalar(0);  ///< p_zd; ignored in attitude mode
+  Vec3<Scalar> body_rate_rad_s = Vec3<Scalar>::Zero();     ///< omega_d, in the desired frame [rad/s]
+  Vec3<Scalar> body_accel_rad_s2 = Vec3<Scalar>::Zero();   ///< d omega_d / dt, desired frame [rad/s^2]
 };
 
 /// attitude: Section 4 of the paper, p_z = p_zd and v_z = 0 (so z1 = 0 and U = m g / R33).

@@ -9,8 +9,9 @@
 /// - Frames, quaternion, setpoints, hemisphere handling and thrust exactly as the
 ///   backstepping law (backstepping.hpp): the law is run for U, q_e, g2 and the error
 ///   signals, and its torque is replaced by the INDI torque.
-/// - Outer loop, per body axis i: nu_i = -omega_n_i^2 e_i - 2 zeta_i omega_n_i omega_i with
-///   e = 2 r_e [rad] (the rotation vector to first order).
+/// - Outer loop, per body axis i: nu_i = -omega_n_i^2 e_i - 2 zeta_i omega_n_i omega_e_i + a_i
+///   with e = 2 r_e [rad] (the rotation vector to first order), omega_e = omega - R_e^T omega_d
+///   and a = R_e^T omega_d_dot, the setpoint's feed-forward (zero for a constant q_d).
 /// - Inner loop (the increment): tau = G_tau Omega_bar_f + J (nu - omega_dot_f), where
 ///   omega_dot_f is the derivative state of a second-order low-pass of the gyro and
 ///   Omega_bar_f is the SAME low-pass applied to the actuator state (squared speeds, from a
@@ -166,7 +167,14 @@ class IndiAttitude {
     update_filters(w);
 
     const Vec3<Scalar> e = Scalar(2) * out.error.vec();
-    nu_ = -kp_.cwiseProduct(e) - kd_.cwiseProduct(w);
+    // Reference feed-forward as in pid.hpp: damping on omega - R_e^T omega_d, plus R_e^T omega_d_dot.
+    Setpoint<Scalar> moving{};  // the reference's rates; a non-finite one was flagged by the law, used as 0
+    if (all_finite(setpoint.body_rate_rad_s) && all_finite(setpoint.body_accel_rad_s2)) {
+      moving.body_rate_rad_s = setpoint.body_rate_rad_s;
+      moving.body_accel_rad_s2 = setpoint.body_accel_rad_s2;
+    }
+    const detail::BodyReference<Scalar> ref = detail::body_reference(out.error, moving);
+    nu_ = -kp_.cwiseProduct(e) - kd_.cwiseProduct(w - ref.rate) + ref.accel;
     const Vec3<Scalar>& inertia = law_.inertia_kgm2();
     const Vec3<Scalar> increment = inertia.cwiseProduct(nu_ - gyro_.derivative);
     Vec3<Scalar> tau = G_.template bottomRows<3>() * actuator_.value + increment;

@@ -7,8 +7,10 @@
 /// - Frames and quaternion as in backstepping.hpp; q_e = q_d^* (x) q on the short
 ///   hemisphere (quadftc::error_quaternion), attitude error e = 2 r_e [rad] (the rotation
 ///   vector to first order, |e| <= 2).
-/// - Per body axis i: tau_i = J_i (-kp_i e_i - ki_i I_i - kd_i omega_i), I_i = integral of
-///   e_i [rad s]. No gyroscopic feed-forward: a plain PID, as a flight controller has.
+/// - Per body axis i: tau_i = J_i (-kp_i e_i - ki_i I_i - kd_i omega_e_i + a_i), I_i = integral
+///   of e_i [rad s], omega_e = omega - R_e^T omega_d and a = R_e^T omega_d_dot from the
+///   setpoint (both zero for a constant q_d). No gyroscopic feed-forward: a plain PID with
+///   rate feed-forward, as a flight controller has.
 /// - U = m g / max(R33, min_r33) in attitude mode; with the altitude loop,
 ///   U = m (g + kp_z (p_z - p_zd) + kd_z v_z) / max(R33, min_r33) (NED: p_z down).
 /// - Anti-windup: the integral is clamped so |ki_i I_i| <= integral_limit_i, and is held
@@ -83,8 +85,11 @@ class PidAttitude {
     const Quat<Scalar> qe = error_quaternion<Scalar>(sp.attitude, x.attitude);
     const Vec3<Scalar> e = Scalar(2) * qe.vec();
     const Scalar e_z = x.position_z_m - sp.position_z_m;  // 0 in attitude mode
+    // Rate damping on omega - R_e^T omega_d, plus the reference acceleration (zero omega_d:
+    // damping on omega, the PD form).
+    const detail::BodyReference<Scalar> ref = detail::body_reference(qe, sp);
     const Vec3<Scalar> accel = -kp_.cwiseProduct(e) - ki_.cwiseProduct(integral_) -
-                               kd_.cwiseProduct(x.body_rate_rad_s);
+                               kd_.cwiseProduct(x.body_rate_rad_s - ref.rate) + ref.accel;
 
     const Scalar r33_measured = quadftc::r33<Scalar>(x.attitude);
     const Scalar r33_used = detail::floor_r33(r33_measured, options_.min_r33, st);

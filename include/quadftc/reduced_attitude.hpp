@@ -185,7 +185,8 @@ class ReducedAttitude {
   /// n_bar in the body frame.
   [[nodiscard]] const Vec3<Scalar>& primary_axis() const noexcept { return n_bar_; }
 
-  /// Wrench demand for the state and setpoint (see the file comment).
+  /// Wrench demand for the state and setpoint (see the file comment). The setpoint's
+  /// reference rates are not used: the spinning vehicle regulates its primary axis only.
   [[nodiscard]] LawOutput<Scalar> compute(const VehicleState<Scalar>& state, const Setpoint<Scalar>& setpoint) noexcept {
     LawOutput<Scalar> out;
     out.status = Status::ok;

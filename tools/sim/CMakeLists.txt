@@ -109,6 +109,23 @@ if(QUADFTC_BUILD_TESTS)
     set_tests_properties(sim_cli_yaw_trade_holds_altitude PROPERTIES
       DEPENDS "sim_cli_speed_loss_trade;sim_cli_speed_loss_no_trade")
 
+    # The setpoint's reference feed-forward (the default) against --no-feed-forward on the
+    # campaign's roll manoeuvre: with it the law follows the moving q_d (check_feed_forward.py).
+    foreach(ff ff no_ff)
+      set(ff_flag "")
+      if(ff STREQUAL "no_ff")
+        set(ff_flag "--no-feed-forward")
+      endif()
+      add_test(NAME sim_cli_roll_ramp_${ff}
+        COMMAND quadftc-sim --scenario-file ${CMAKE_CURRENT_SOURCE_DIR}/manoeuvres/roll-ramp.json ${ff_flag}
+                --out ${sim_out}/roll_ramp_${ff} --seed 1)
+    endforeach()
+    add_test(NAME sim_cli_feed_forward_follows_the_ramp
+      COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_feed_forward.py
+              ${sim_out}/roll_ramp_ff ${sim_out}/roll_ramp_no_ff)
+    set_tests_properties(sim_cli_feed_forward_follows_the_ramp PROPERTIES
+      DEPENDS "sim_cli_roll_ramp_ff;sim_cli_roll_ramp_no_ff")
+
     # The switching loop (sim/spinning_flight.hpp): metrics.json recomputed from the CSV.
     # X450: rotor 1 lost at 5 s is reported and the reduced law is on within 50 ms; exp1's
     # partial fault switches nothing and costs less than 0.5 m; the paper's testbed reports

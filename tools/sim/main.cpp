@@ -76,6 +76,7 @@ struct Options {
   bool altitude = false;
   bool no_mag = false;
   bool no_yaw_trade = false;     // AllocatorParams::trade_yaw_for_thrust = false
+  bool no_feed_forward = false;  // SimConfig::reference_feed_forward = false
   bool imu_given = false;
   bool preset_given = false;
   long log_every = 5;
@@ -137,6 +138,8 @@ int parse(int argc, char** argv, Options& o) {
   app.add_flag("--no-mag", o.no_mag, "6-axis filter (no magnetometer)");
   app.add_flag("--no-yaw-trade", o.no_yaw_trade,
                "allocator keeps zero yaw torque when the collective does not fit (docs/allocation.md)");
+  app.add_flag("--no-feed-forward", o.no_feed_forward,
+               "setpoint schedule without its body rate and acceleration (docs/theory.md)");
   auto* preset = app.get_option("--preset");
   auto* imu = app.add_option("--imu", o.imu, "IMU model")->check(CLI::IsMember({"mpu9250", "uncalibrated", "ideal"}));
   app.add_option("--scalar", o.scalar, "floating-point type of the loop")->check(CLI::IsMember({"float", "double"}));
@@ -307,6 +310,7 @@ int run(const Options& o, const Resolved<S>& rv, Controller controller) {
   js["magnetometer"] = rv.use_mag;
   js["drag_per_s"] = num(static_cast<double>(cfg.drag_per_s));
   js["yaw_trade"] = cfg.trade_yaw_for_thrust;
+  js["reference_feed_forward"] = cfg.reference_feed_forward;
   js["fault_rotor"] = o.fault_rotor;
   js["fault_factor"] = o.fault_rotor > 0 ? num(o.fault_factor) : nlohmann::ordered_json();
   js["motor_time_constant_s"] = o.motor_tau_s > 0.0 ? num(o.motor_tau_s) : nlohmann::ordered_json();
@@ -578,6 +582,7 @@ int dispatch(const Options& o) {
   rv.cfg.imu.gyro_noise_density *= static_cast<S>(o.gyro_noise_scale);
   if (o.drag_per_s >= 0.0) rv.cfg.drag_per_s = static_cast<S>(o.drag_per_s);
   if (o.no_yaw_trade) rv.cfg.trade_yaw_for_thrust = false;
+  if (o.no_feed_forward) rv.cfg.reference_feed_forward = false;
   rv.settings.paper_preset = rv.preset == "paper";
   rv.settings.altitude = rv.altitude;
   if (o.sigma_rho >= 0.0) rv.settings.sigma_rho = o.sigma_rho;

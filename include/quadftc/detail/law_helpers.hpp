@@ -39,7 +39,8 @@ template <typename Scalar>
 }
 
 /// The setpoint checked: q_d normalised (identity when unusable); with `use_altitude`,
-/// p_zd finite (the current altitude when not, i.e. hold). Raises bad_setpoint.
+/// p_zd finite (the current altitude when not, i.e. hold); the reference rate and
+/// acceleration finite (both zero, i.e. regulation, when either is not). Raises bad_setpoint.
 template <typename Scalar>
 [[nodiscard]] inline Setpoint<Scalar> sanitize_setpoint(const Setpoint<Scalar>& sp, Scalar position_z_m,
                                                         bool use_altitude, Status& status) noexcept {
@@ -53,7 +54,29 @@ template <typename Scalar>
       out.position_z_m = std::isfinite(position_z_m) ? position_z_m : Scalar(0);
     }
   }
+  if (all_finite(sp.body_rate_rad_s) && all_finite(sp.body_accel_rad_s2)) {
+    out.body_rate_rad_s = sp.body_rate_rad_s;
+    out.body_accel_rad_s2 = sp.body_accel_rad_s2;
+  } else {
+    status |= Status::bad_setpoint;
+  }
   return out;
+}
+
+/// The reference rate and acceleration of a checked setpoint in the body frame:
+/// R_e^T omega_d and R_e^T omega_d_dot with R_e = R(q_e), q_e = q_d^* (x) q (either sign).
+/// Then the error obeys eq. (9) with omega_e = omega - R_e^T omega_d, and
+/// d/dt (R_e^T omega_d) = R_e^T omega_d_dot - omega_e x R_e^T omega_d (docs/theory.md,
+/// "Reference feed-forward").
+template <typename Scalar>
+struct BodyReference {
+  Vec3<Scalar> rate;   ///< R_e^T omega_d
+  Vec3<Scalar> accel;  ///< R_e^T omega_d_dot
+};
+template <typename Scalar>
+[[nodiscard]] inline BodyReference<Scalar> body_reference(const Quat<Scalar>& qe, const Setpoint<Scalar>& sp) noexcept {
+  const Mat3<Scalar> rt = qe.toRotationMatrix().transpose();
+  return BodyReference<Scalar>{rt * sp.body_rate_rad_s, rt * sp.body_accel_rad_s2};
 }
 
 /// The state checked against the (already checked) setpoint: an unusable q is replaced by

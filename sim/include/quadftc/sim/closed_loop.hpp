@@ -53,6 +53,7 @@ struct SimConfig {
   MadgwickParams<Scalar> filter{};
   AxisPriority priority = AxisPriority::roll_pitch_thrust_yaw;
   bool trade_yaw_for_thrust = true;    ///< AllocatorParams::trade_yaw_for_thrust
+  bool reference_feed_forward = true;  ///< the setpoint schedule's omega_d, omega_d_dot (Setpoint)
   std::uint64_t seed = 1u;
   Scalar control_dt_s = Scalar(1e-3);  ///< 1 ms: the paper's control period
   int substeps = 4;                    ///< plant RK4 steps per control period
@@ -204,7 +205,7 @@ class ClosedLoop {
     ImuMeasurement<Scalar> m = imu_.sample(x.attitude, x.body_rate_rad_s, plant_.specific_force_body(), dt);
     imu_hook(m, t);
     const ImuSample<Scalar> sample{m.gyro_rad_s - gyro_offset_, m.accel_mps2, m.mag_ut, config_.use_mag};
-    if (!config_.scenario.setpoint.empty()) setpoint_ = config_.scenario.setpoint.at(t);
+    if (!config_.scenario.setpoint.empty()) setpoint_ = config_.scenario.setpoint.at(t, config_.reference_feed_forward);
     // Altitude mode is fed the true p_z, v_z: the library has no altitude estimator.
     const StepResult<Scalar> out = loop_.step(sample, setpoint_, dt, x.position_m.z(), x.velocity_mps.z());
     Vec4<Scalar> applied = out.omega_sq;

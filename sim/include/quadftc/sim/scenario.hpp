@@ -15,6 +15,7 @@
 /// value after the last; two knots at the same time make a step.
 
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -86,12 +87,43 @@ struct SetpointSchedule {
     return out;
   }
 
-  /// The controller's setpoint at time t.
-  [[nodiscard]] Setpoint<Scalar> at(Scalar t) const noexcept {
+  /// Rates of the ZYX Euler angles at time t [rad/s]: the slope of the segment t is in
+  /// (t_i <= t < t_i+1), zero before the first knot and from the last one on.
+  [[nodiscard]] Vec3<Scalar> euler_rates_at(Scalar t) const noexcept {
+    const int n = knot_count < kMaxSetpointKnots ? knot_count : kMaxSetpointKnots;
+    // cppcheck-suppress knownConditionTrueFalse ; knot_count is set by the caller, not always 0
+    if (n <= 0 || !(t >= knots[0].t_s)) return Vec3<Scalar>::Zero();
+    for (int i = 1; i < n; ++i) {
+      const SetpointKnot<Scalar>& b = knots[static_cast<std::size_t>(i)];
+      if (t < b.t_s) {
+        const SetpointKnot<Scalar>& a = knots[static_cast<std::size_t>(i - 1)];
+        const Scalar span = b.t_s - a.t_s;
+        if (!(span > Scalar(0))) return Vec3<Scalar>::Zero();
+        return Vec3<Scalar>(b.roll_rad - a.roll_rad, b.pitch_rad - a.pitch_rad, b.yaw_rad - a.yaw_rad) / span;
+      }
+    }
+    return Vec3<Scalar>::Zero();
+  }
+
+  /// The controller's setpoint at time t: q_d of the interpolated Euler angles and, with
+  /// `feed_forward`, its body rate omega_d and d omega_d / dt (Setpoint). With the Euler rates
+  /// (phi', theta', psi') constant on a segment, omega_d = (phi' - s_theta psi',
+  /// c_phi theta' + s_phi c_theta psi', -s_phi theta' + c_phi c_theta psi') and its derivative
+  /// follows by the chain rule; the rate steps at the knots are not differentiated.
+  [[nodiscard]] Setpoint<Scalar> at(Scalar t, bool feed_forward = true) const noexcept {
     const SetpointKnot<Scalar> k = knot_at(t);
     Setpoint<Scalar> sp{};
     sp.attitude = from_euler_zyx<Scalar>(k.roll_rad, k.pitch_rad, k.yaw_rad);
     sp.position_z_m = k.position_z_m;
+    if (!feed_forward) return sp;
+    const Vec3<Scalar> e = euler_rates_at(t);
+    const Scalar sf = std::sin(k.roll_rad), cf = std::cos(k.roll_rad);
+    const Scalar st = std::sin(k.pitch_rad), ct = std::cos(k.pitch_rad);
+    const Scalar df = e.x(), dth = e.y(), dp = e.z();
+    sp.body_rate_rad_s << df - st * dp, cf * dth + sf * ct * dp, -sf * dth + cf * ct * dp;
+    sp.body_accel_rad_s2 << -ct * dth * dp,                             //
+        -sf * df * dth + cf * df * ct * dp - sf * st * dth * dp,          //
+        -cf * df * dth - sf * df * ct * dp - cf * st * dth * dp;
     return sp;
   }
 };
