@@ -272,6 +272,37 @@ TYPED_TEST(AttitudeLoopTest, StatusFromEveryStageAndFiniteOutput) {
   EXPECT_EQ(loop.controller().theta_rho_hat(), Vec4<S>::Zero());
 }
 
+// A level vehicle accelerating at a = (2, -1, 0) m/s^2 (on a cart: no rotation) measures the
+// specific force R^T (a - (0, 0, g)) = (2, -1, -g). Without aiding the filter settles where
+// that is gravity, tilted by atan(|a| / g) = 12.84 deg; given a (ImuSample::linear_accel_ned)
+// it stays level. A non-finite a is refused (accel_rejected) and the step stays finite.
+TYPED_TEST(AttitudeLoopTest, LinearAccelerationAidKeepsTheFilterLevel) {
+  using S = TypeParam;
+  const S g = this->tb.vehicle.gravity_mps2;
+  const Vec3<S> a(S(2), S(-1), S(0));
+  const Vec3<S> f(S(2), S(-1), -g);
+  const Setpoint<S> sp{Quat<S>::Identity(), S(0)};
+  auto plain = this->tb.loop(this->tb.nominal());
+  auto aided = this->tb.loop(this->tb.nominal());
+  ImuSample<S> imu{Vec3<S>::Zero(), f, Vec3<S>::Zero(), false};
+  ImuSample<S> with_a = imu;
+  with_a.linear_accel_ned = a;
+  with_a.has_linear_accel = true;
+  for (int i = 0; i < 10000; ++i) {
+    (void)plain.step(imu, sp, S(1e-3));
+    const StepResult<S> r = aided.step(with_a, sp, S(1e-3));
+    ASSERT_FALSE(quadftc::has(r.status, Status::accel_rejected)) << i;
+  }
+  const S expected = std::atan(std::sqrt(S(5)) / g) * Constants<S>::rad_to_deg();
+  EXPECT_NEAR(tilt_deg(plain.filter().attitude()), expected, S(0.05));
+  EXPECT_LT(tilt_deg(aided.filter().attitude()), S(0.01));
+  with_a.linear_accel_ned.y() = std::numeric_limits<S>::quiet_NaN();
+  const StepResult<S> bad = aided.step(with_a, sp, S(1e-3));
+  EXPECT_TRUE(quadftc::has(bad.status, Status::accel_rejected));
+  EXPECT_TRUE(quadftc::all_finite(bad.attitude.coeffs()) && quadftc::all_finite(bad.omega_sq));
+  EXPECT_LT(tilt_deg(aided.filter().attitude()), S(0.01));
+}
+
 TYPED_TEST(AttitudeLoopTest, ClippedGyroIsFlaggedAndItsMissedRotationAddedBack) {
   using S = TypeParam;
   const S range = S(2000) * Constants<S>::deg_to_rad();

@@ -110,6 +110,44 @@ TYPED_TEST(SimClosedLoopTest, FeedForwardRemovesTheRampLag) {
   EXPECT_LT(std::abs(lag[1]), S(0.25) * std::abs(lag[0])) << lag[1] << " " << lag[0];
 }
 
+// In the roll manoeuvre (altitude hold, so the vehicle accelerates sideways while tilted) the
+// accelerometer, which measures mostly thrust along body z, pulls the unaided filter toward
+// level; fed the plant's acceleration (SimConfig::aided_attitude) the filter's tilt error
+// drops to the accelerometer-bias floor (2.5 mg residual: 0.14 deg).
+TYPED_TEST(SimClosedLoopTest, AidedAttitudeRemovesTheManoeuvreFilterError) {
+  using S = TypeParam;
+  auto sc = hover_scenario<S>(S(5));
+  const S d2r = quadftc::Constants<S>::deg_to_rad();
+  sc.setpoint.knots[0] = SetpointKnot<S>{S(1), S(0), S(0), S(0), S(0)};
+  sc.setpoint.knots[1] = SetpointKnot<S>{S(2), S(10) * d2r, S(0), S(0), S(0)};
+  sc.setpoint.knots[2] = SetpointKnot<S>{S(3), S(10) * d2r, S(0), S(0), S(0)};
+  sc.setpoint.knots[3] = SetpointKnot<S>{S(4), S(0), S(0), S(0), S(0)};
+  sc.setpoint.knot_count = 4;
+  S rms[2] = {S(0), S(0)};
+  for (int aid = 0; aid < 2; ++aid) {
+    auto cfg = quadftc::sim::default_config<S>(sc, 2u);
+    cfg.altitude_loop = true;
+    cfg.aided_attitude = aid == 1;
+    quadftc::sim::ClosedLoop<S, quadftc::NominalBackstepping<S>> loop(cfg, quadftc::sim::make_nominal<S>(false, true));
+    S sum = S(0);
+    int n = 0;
+    for (long i = 0; i < loop.step_count(); ++i) {
+      const quadftc::sim::StepRecord<S> r = loop.step();
+      if (r.t_s < S(1)) continue;
+      // Tilt between the true and the estimated body z axes [deg].
+      const quadftc::Vec3<S> zt = r.attitude * quadftc::Vec3<S>::UnitZ();
+      const quadftc::Vec3<S> ze = r.attitude_estimate * quadftc::Vec3<S>::UnitZ();
+      const S e = std::atan2(zt.cross(ze).norm(), zt.dot(ze)) / d2r;
+      sum += e * e;
+      ++n;
+    }
+    rms[aid] = std::sqrt(sum / S(n));
+  }
+  EXPECT_GT(rms[0], S(0.3)) << rms[0];
+  EXPECT_LT(rms[1], S(0.5) * rms[0]) << rms[1] << " " << rms[0];
+  EXPECT_LT(rms[1], S(0.2)) << rms[1];
+}
+
 TYPED_TEST(SimClosedLoopTest, AltitudeLossIsLargestDropAfterReference) {
   using S = TypeParam;
   quadftc::sim::AltitudeLossAccumulator<S> acc(S(1));

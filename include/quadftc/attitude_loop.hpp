@@ -50,6 +50,12 @@ struct ImuSample {
   Vec3<Scalar> accel_mps2;  ///< specific force, FRD [m/s^2]
   Vec3<Scalar> mag;         ///< magnetic field, FRD; used only when has_mag
   bool has_mag = false;     ///< 9-axis (MARG) update when true, 6-axis otherwise
+  /// The vehicle's own acceleration, NED [m/s^2], from an outside source (e.g. the derivative
+  /// of a GNSS or vision velocity); used only when has_linear_accel. The filter then takes
+  /// accel_mps2 - R_hat^T a as the gravity direction, so accelerated flight is not read as
+  /// tilt (docs/theory.md §12). The fault estimator always gets accel_mps2 itself.
+  Vec3<Scalar> linear_accel_ned = Vec3<Scalar>::Zero();
+  bool has_linear_accel = false;
 };
 
 namespace detail {
@@ -206,13 +212,22 @@ class AttitudeLoop {
                                                   Scalar dt_s, Scalar position_z_m, Scalar velocity_z_mps,
                                                   const StageHook& hook) noexcept {
     Status filter_status = clip_.engaged(imu.gyro_rad_s) ? begin_clipped(imu.gyro_rad_s) : Status::ok;
-    filter_status |= imu.has_mag ? filter_.update_marg(imu.gyro_rad_s, imu.accel_mps2, imu.mag, dt_s)
-                                 : filter_.update_imu(imu.gyro_rad_s, imu.accel_mps2, dt_s);
+    const Vec3<Scalar> gravity_accel = imu.has_linear_accel ? aided_accel(imu) : imu.accel_mps2;
+    filter_status |= imu.has_mag ? filter_.update_marg(imu.gyro_rad_s, gravity_accel, imu.mag, dt_s)
+                                 : filter_.update_imu(imu.gyro_rad_s, gravity_accel, dt_s);
     hook(Stage::filter);
     const VehicleState<Scalar> state{filter_.attitude(), imu.gyro_rad_s, position_z_m, velocity_z_mps};
     StepResult<Scalar> r = run(state, setpoint, dt_s, true, hook, &imu.accel_mps2);
     r.status |= filter_status;
     return r;
+  }
+
+  // The specific force less the outside acceleration in the body frame of the current
+  // estimate, f - R_hat^T a: gravity alone, -R^T (0, 0, g), when a is the true acceleration.
+  // A non-finite a gives zero, which the filter rejects (accel_rejected: gyro-only step).
+  [[nodiscard]] Vec3<Scalar> aided_accel(const ImuSample<Scalar>& imu) const noexcept {
+    if (!all_finite(imu.linear_accel_ned)) return Vec3<Scalar>::Zero();
+    return imu.accel_mps2 - filter_.attitude().conjugate() * imu.linear_accel_ned;
   }
 
   // Invalid configuration: every rotor at its minimum, nothing else computed.

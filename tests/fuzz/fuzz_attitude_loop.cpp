@@ -36,6 +36,10 @@ void fly(Input& in, const Controller& controller) {
     if ((op & 0x0FU) == 0U) sp.attitude = in.quat<Scalar>();
     if ((op & 0x1FU) == 1U) sp.position_z_m = in.scalar<Scalar>(Scalar(-20), Scalar(20));
     if ((op & 0x3FU) == 2U) (void)loop.reset(in.quat<Scalar>());
+    if ((op & 0x3FU) == 3U) {  // a moving reference (feed-forward)
+      sp.body_rate_rad_s = in.vec3<Scalar>(Scalar(-35), Scalar(35));
+      sp.body_accel_rad_s2 = in.vec3<Scalar>(Scalar(-1000), Scalar(1000));
+    }
     const Scalar dt = in.scalar<Scalar>(Scalar(5e-4), Scalar(2e-3));
     quadftc::StepResult<Scalar> r;
     if ((op & 0x30U) == 0x30U) {
@@ -49,6 +53,8 @@ void fly(Input& in, const Controller& controller) {
       imu.accel_mps2 = in.vec3<Scalar>(Scalar(-160), Scalar(160));
       imu.mag = in.vec3<Scalar>(Scalar(-60), Scalar(60));
       imu.has_mag = (op & 0x80U) != 0U;
+      imu.has_linear_accel = (op & 0x40U) != 0U;
+      if (imu.has_linear_accel) imu.linear_accel_ned = in.vec3<Scalar>(Scalar(-160), Scalar(160));
       r = loop.step(imu, sp, dt, in.scalar<Scalar>(Scalar(-20), Scalar(20)), in.scalar<Scalar>(Scalar(-5), Scalar(5)));
     }
     QUADFTC_FUZZ_CHECK(quadftc::fuzz::finite(r.omega_sq) && quadftc::fuzz::finite(r.speed));

@@ -35,6 +35,10 @@ quadftc::Setpoint<Scalar> setpoint(Input& in) {
   quadftc::Setpoint<Scalar> s;
   s.attitude = in.quat<Scalar>();
   s.position_z_m = in.scalar<Scalar>(Scalar(-50), Scalar(50));
+  if (in.flag()) {  // a moving reference (feed-forward)
+    s.body_rate_rad_s = in.vec3<Scalar>(Scalar(-35), Scalar(35));
+    s.body_accel_rad_s2 = in.vec3<Scalar>(Scalar(-1000), Scalar(1000));
+  }
   return s;
 }
 

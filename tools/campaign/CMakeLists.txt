@@ -20,6 +20,13 @@ if(QUADFTC_BUILD_TESTS)
     add_test(NAME campaign_smoke_fields
       COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_campaign.py ${campaign_out}/smoke/campaign.json)
     set_tests_properties(campaign_smoke_fields PROPERTIES DEPENDS campaign_smoke)
+    # The same grid with the filter given the plant's acceleration (--aided-attitude).
+    add_test(NAME campaign_smoke_aided
+      COMMAND quadftc-campaign --grid smoke --out ${campaign_out}/smoke_aided --jobs 2 --aided-attitude)
+    add_test(NAME campaign_smoke_aided_fields
+      COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_campaign.py
+              ${campaign_out}/smoke_aided/campaign.json --aided)
+    set_tests_properties(campaign_smoke_aided_fields PROPERTIES DEPENDS campaign_smoke_aided)
   endif()
   add_test(NAME campaign_bad_grid COMMAND quadftc-campaign --grid huge --out ${campaign_out}/bad)
   set_tests_properties(campaign_bad_grid PROPERTIES WILL_FAIL TRUE)

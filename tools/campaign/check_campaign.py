@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Checks a campaign.json: every record has the documented fields, values are finite where
 they must be and consistent with each other (recovery within the run, healthy runs finite,
-estimate columns null exactly for the laws that do not estimate). Not the issue's targets."""
+estimate columns null exactly for the laws that do not estimate), and the top-level
+aided_attitude flag (true when the second argument is --aided). Not the issue's targets.
+Usage: check_campaign.py CAMPAIGN_JSON [--aided]"""
 import json
 import math
 import os
@@ -25,6 +27,9 @@ def main():
     runs = doc.get("runs")
     if not runs:
         fail("no runs")
+    aided = len(sys.argv) > 2 and sys.argv[2] == "--aided"
+    if doc.get("aided_attitude") is not aided:
+        fail("aided_attitude is %r, expected %r" % (doc.get("aided_attitude"), aided))
     for r in runs:
         name = "run %s (%s, %s)" % (r.get("run"), r.get("scenario"), r.get("controller"))
         for k in REQUIRED:

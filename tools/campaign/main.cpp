@@ -61,6 +61,7 @@ struct Case {
   std::uint64_t seed = 1;
   bool second_rotor = false;   // exp2: rotor 2 at 0.9 as well
   bool series = false;         // write a time-series CSV
+  bool aided = false;          // the filter gets the plant's acceleration (SimConfig::aided_attitude)
 };
 
 // ===== Fault-report adapter: where the per-rotor estimates and detections come from =====
@@ -160,6 +161,7 @@ quadftc::sim::SimConfig<S> config_of(const Case& c) {
   }
   auto cfg = quadftc::sim::default_config<S>(sc, c.seed);
   cfg.altitude_loop = c.altitude;
+  cfg.aided_attitude = c.aided;
   cfg.mismatch.mass_scale = static_cast<S>(c.mm.mass_scale);
   cfg.mismatch.inertia_scale = c.mm.inertia_scale.cast<S>();
   cfg.mismatch.cg_offset_m = c.mm.cg_offset_m.cast<S>();
@@ -456,6 +458,9 @@ int run(int argc, char** argv) {
       ->check(CLI::IsMember(controllers));
   app.add_option("--scalar", scalar, "floating-point type of the loop")->check(CLI::IsMember({"float", "double"}));
   app.add_flag("--series", series, "write DIR/series/run_N.csv for the estimate-accuracy runs");
+  bool aided = false;
+  app.add_flag("--aided-attitude", aided,
+               "give every run's filter the plant's true acceleration (an ideal velocity-aided attitude)");
   CLI11_PARSE(app, argc, argv);
 
   std::error_code ec;
@@ -464,7 +469,8 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "quadftc-campaign: cannot create '%s': %s\n", out_dir.c_str(), ec.message().c_str());
     return 1;
   }
-  const std::vector<Case> cases = make_grid(grid, controllers);
+  std::vector<Case> cases = make_grid(grid, controllers);
+  for (Case& c : cases) c.aided = aided;
   std::vector<Record> records(cases.size());
   std::atomic<std::size_t> next{0};
   std::atomic<std::size_t> done{0};
@@ -510,6 +516,7 @@ int run(int argc, char** argv) {
   j["rms_window_s"] = kRmsWindow_s;
   j["recovery_band_deg"] = kRecoveryBand_deg;
   j["detection"] = kDetectionSource;
+  j["aided_attitude"] = aided;
   j["controllers"] = controllers;
   j["runs"] = nlohmann::ordered_json::array();
   for (std::size_t i = 0; i < cases.size(); ++i) j["runs"].push_back(to_json(cases[i], records[i], i));

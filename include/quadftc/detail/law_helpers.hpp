@@ -75,8 +75,8 @@ struct BodyReference {
 };
 template <typename Scalar>
 [[nodiscard]] inline BodyReference<Scalar> body_reference(const Quat<Scalar>& qe, const Setpoint<Scalar>& sp) noexcept {
-  const Mat3<Scalar> rt = qe.toRotationMatrix().transpose();
-  return BodyReference<Scalar>{rt * sp.body_rate_rad_s, rt * sp.body_accel_rad_s2};
+  const Quat<Scalar> conj = qe.conjugate();  // R(q^*) = R(q)^T
+  return BodyReference<Scalar>{conj * sp.body_rate_rad_s, conj * sp.body_accel_rad_s2};
 }
 
 /// The state checked against the (already checked) setpoint: an unusable q is replaced by

@@ -54,6 +54,9 @@ struct SimConfig {
   AxisPriority priority = AxisPriority::roll_pitch_thrust_yaw;
   bool trade_yaw_for_thrust = true;    ///< AllocatorParams::trade_yaw_for_thrust
   bool reference_feed_forward = true;  ///< the setpoint schedule's omega_d, omega_d_dot (Setpoint)
+  /// Give the filter the plant's true acceleration (ImuSample::linear_accel_ned): an ideal
+  /// velocity-aided attitude, as if from a perfect GNSS or vision velocity (docs/theory.md §12).
+  bool aided_attitude = false;
   std::uint64_t seed = 1u;
   Scalar control_dt_s = Scalar(1e-3);  ///< 1 ms: the paper's control period
   int substeps = 4;                    ///< plant RK4 steps per control period
@@ -204,7 +207,13 @@ class ClosedLoop {
     const RigidBodyState<Scalar>& x = plant_.state();
     ImuMeasurement<Scalar> m = imu_.sample(x.attitude, x.body_rate_rad_s, plant_.specific_force_body(), dt);
     imu_hook(m, t);
-    const ImuSample<Scalar> sample{m.gyro_rad_s - gyro_offset_, m.accel_mps2, m.mag_ut, config_.use_mag};
+    ImuSample<Scalar> sample{m.gyro_rad_s - gyro_offset_, m.accel_mps2, m.mag_ut, config_.use_mag};
+    if (config_.aided_attitude) {
+      // a = R f + (0, 0, g): the acceleration whose specific force the IMU measured (noise-free).
+      sample.linear_accel_ned = x.attitude * plant_.specific_force_body();
+      sample.linear_accel_ned.z() += plant_.body().params().gravity_mps2;
+      sample.has_linear_accel = true;
+    }
     if (!config_.scenario.setpoint.empty()) setpoint_ = config_.scenario.setpoint.at(t, config_.reference_feed_forward);
     // Altitude mode is fed the true p_z, v_z: the library has no altitude estimator.
     const StepResult<Scalar> out = loop_.step(sample, setpoint_, dt, x.position_m.z(), x.velocity_mps.z());
