@@ -236,12 +236,23 @@ TYPED_TEST(BacksteppingTest, TiltFloorBoundsThrust) {
   EXPECT_NEAR(ok.wrench(0), hover / std::cos(S(70) * Constants<S>::deg_to_rad()), per_type<S>(1e-4, 1e-11));
 }
 
+// Gains of the Lyapunov-derivative tests (all different, so a swapped index shows) and the
+// closed form -alpha^T C D alpha - z^T K z for them, C = diag(c1, c2, c2, c2).
+template <typename S>
+BacksteppingGains<S> lyapunov_test_gains() {
+  return BacksteppingGains<S>{S(1.5), S(40), {S(2), S(9), S(7), S(3)}, {S(3), S(11), S(13), S(4)}};
+}
+template <typename S>
+S closed_form_v_dot(const LawOutput<S>& out) {
+  const Vec4<S> c(S(1.5), S(40), S(40), S(40)), dd(S(2), S(9), S(7), S(3)), k(S(3), S(11), S(13), S(4));
+  return -(out.stabilising.cwiseProduct(c).cwiseProduct(dd).dot(out.stabilising)) - out.z.cwiseProduct(k).dot(out.z);
+}
+
 // V_dot along the plant (central difference of V over the exact vector field) equals
 // -alpha^T C D alpha - z^T K z: this pins every sign of eqs. (25)-(26).
 TYPED_TEST(BacksteppingTest, LyapunovDerivativeMatchesClosedForm) {
   using S = TypeParam;
-  const BacksteppingGains<S> g{S(1.5), S(40), {S(2), S(9), S(7), S(3)}, {S(3), S(11), S(13), S(4)}};
-  BacksteppingLaw<S> law(this->vehicle, g, this->altitude_options());
+  BacksteppingLaw<S> law(this->vehicle, lyapunov_test_gains<S>(), this->altitude_options());
   const Plant<S> plant = testbed_plant<S>();
   const S h = per_type<S>(2e-3, 1e-6);
   int checked = 0;
@@ -260,9 +271,7 @@ TYPED_TEST(BacksteppingTest, LyapunovDerivativeMatchesClosedForm) {
     const S vp = law.lyapunov(law.compute(Plant<S>::advance(x, d, h), sp));
     const S vm = law.lyapunov(law.compute(Plant<S>::advance(x, d, -h), sp));
     const S v_dot = (vp - vm) / (S(2) * h);
-    const Vec4<S> c(S(1.5), S(40), S(40), S(40)), dd(S(2), S(9), S(7), S(3)), k(S(3), S(11), S(13), S(4));
-    const S expected = -(out.stabilising.cwiseProduct(c).cwiseProduct(dd).dot(out.stabilising)) -
-                       out.z.cwiseProduct(k).dot(out.z);
+    const S expected = closed_form_v_dot(out);
     EXPECT_LT(expected, S(0));
     EXPECT_NEAR(v_dot, expected, per_type<S>(2e-2, 1e-6) * (S(1) + std::abs(expected))) << i;
   }
@@ -345,8 +354,7 @@ TYPED_TEST(BacksteppingTest, MovingReferenceOfTheTestsIsConsistent) {
 // -alpha^T C D alpha - z^T K z: V(t + h) and V(t - h) along the plant AND the reference.
 TYPED_TEST(BacksteppingTest, LyapunovDerivativeWithMovingReferenceMatchesClosedForm) {
   using S = TypeParam;
-  const BacksteppingGains<S> g{S(1.5), S(40), {S(2), S(9), S(7), S(3)}, {S(3), S(11), S(13), S(4)}};
-  BacksteppingLaw<S> law(this->vehicle, g, this->altitude_options());
+  BacksteppingLaw<S> law(this->vehicle, lyapunov_test_gains<S>(), this->altitude_options());
   const Plant<S> plant = testbed_plant<S>();
   const S h = per_type<S>(2e-3, 1e-6);
   int checked = 0;
@@ -364,9 +372,7 @@ TYPED_TEST(BacksteppingTest, LyapunovDerivativeWithMovingReferenceMatchesClosedF
     const S vp = law.lyapunov(law.compute(Plant<S>::advance(x, d, h), moving_reference<S>(t + h)));
     const S vm = law.lyapunov(law.compute(Plant<S>::advance(x, d, -h), moving_reference<S>(t - h)));
     const S v_dot = (vp - vm) / (S(2) * h);
-    const Vec4<S> c(S(1.5), S(40), S(40), S(40)), dd(S(2), S(9), S(7), S(3)), k(S(3), S(11), S(13), S(4));
-    const S expected = -(out.stabilising.cwiseProduct(c).cwiseProduct(dd).dot(out.stabilising)) -
-                       out.z.cwiseProduct(k).dot(out.z);
+    const S expected = closed_form_v_dot(out);
     EXPECT_NEAR(v_dot, expected, per_type<S>(2e-2, 1e-6) * (S(1) + std::abs(expected))) << i;
     // Without the feed-forward the same derivative misses the closed form.
     Setpoint<S> frozen = sp;
@@ -376,8 +382,7 @@ TYPED_TEST(BacksteppingTest, LyapunovDerivativeWithMovingReferenceMatchesClosedF
     const auto d0 = plant.derivative(x, out0.wrench);
     const S v0p = law.lyapunov(law.compute(Plant<S>::advance(x, d0, h), moving_reference<S>(t + h)));
     const S v0m = law.lyapunov(law.compute(Plant<S>::advance(x, d0, -h), moving_reference<S>(t - h)));
-    const S expected0 = -(out0.stabilising.cwiseProduct(c).cwiseProduct(dd).dot(out0.stabilising)) -
-                        out0.z.cwiseProduct(k).dot(out0.z);
+    const S expected0 = closed_form_v_dot(out0);
     if (std::abs((v0p - v0m) / (S(2) * h) - expected0) > per_type<S>(2e-2, 1e-6) * (S(1) + std::abs(expected0))) {
       ++missed;  // the check above would fail here
     }
