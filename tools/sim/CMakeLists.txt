@@ -110,11 +110,14 @@ if(QUADFTC_BUILD_TESTS)
       DEPENDS "sim_cli_speed_loss_trade;sim_cli_speed_loss_no_trade")
 
     # The setpoint's reference feed-forward (the default) against --no-feed-forward on the
-    # campaign's roll manoeuvre: with it the law follows the moving q_d (check_feed_forward.py).
-    foreach(ff ff no_ff)
+    # campaign's roll manoeuvre: with it the law follows the moving q_d, and with
+    # --aided-attitude the filter too (check_feed_forward.py).
+    foreach(ff ff no_ff aided)
       set(ff_flag "")
       if(ff STREQUAL "no_ff")
         set(ff_flag "--no-feed-forward")
+      elseif(ff STREQUAL "aided")
+        set(ff_flag "--aided-attitude")
       endif()
       add_test(NAME sim_cli_roll_ramp_${ff}
         COMMAND quadftc-sim --scenario-file ${CMAKE_CURRENT_SOURCE_DIR}/manoeuvres/roll-ramp.json ${ff_flag}
@@ -122,9 +125,9 @@ if(QUADFTC_BUILD_TESTS)
     endforeach()
     add_test(NAME sim_cli_feed_forward_follows_the_ramp
       COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_feed_forward.py
-              ${sim_out}/roll_ramp_ff ${sim_out}/roll_ramp_no_ff)
+              ${sim_out}/roll_ramp_ff ${sim_out}/roll_ramp_no_ff ${sim_out}/roll_ramp_aided)
     set_tests_properties(sim_cli_feed_forward_follows_the_ramp PROPERTIES
-      DEPENDS "sim_cli_roll_ramp_ff;sim_cli_roll_ramp_no_ff")
+      DEPENDS "sim_cli_roll_ramp_ff;sim_cli_roll_ramp_no_ff;sim_cli_roll_ramp_aided")
 
     # The switching loop (sim/spinning_flight.hpp): metrics.json recomputed from the CSV.
     # X450: rotor 1 lost at 5 s is reported and the reduced law is on within 50 ms; exp1's
@@ -159,4 +162,7 @@ if(QUADFTC_BUILD_TESTS)
   add_test(NAME sim_cli_switching_refuses_initial_attitude
     COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:quadftc-sim>;--controller;switching;--scenario;no-fault-tilt20;--out;${sim_out}/bad_switching"
             "-DREGEX=does not fly an initial attitude" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
+  add_test(NAME sim_cli_switching_refuses_aided_attitude
+    COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:quadftc-sim>;--controller;switching;--scenario;rotor-loss;--aided-attitude;--out;${sim_out}/bad_switching_aided"
+            "-DREGEX=does not fly --aided-attitude" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
 endif()

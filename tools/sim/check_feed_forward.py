@@ -4,7 +4,10 @@ setpoint's reference feed-forward (the default) and with --no-feed-forward. Regu
 moving q_d lags it by about omega_d / d (docs/theory.md section 2, "Reference feed-forward"),
 so without the rates the law's own error (the filter's attitude to q_d,
 rms_tilt_estimate_deg) must be several times larger, and the true error larger too.
-Usage: check_feed_forward.py FF_DIR NO_FF_DIR"""
+With AIDED_DIR (the same run with --aided-attitude: the filter gets the plant's true
+acceleration, docs/theory.md section 12) the true error must also fall, to below half the
+unaided one: what is left without aiding is the filter reading the sideways acceleration as
+tilt. Usage: check_feed_forward.py FF_DIR NO_FF_DIR [AIDED_DIR]"""
 import json
 import sys
 
@@ -22,6 +25,15 @@ if not true_f < true_n:
     bad.append("true rms %.3f deg with the feed-forward, %.3f without: expected smaller" % (true_f, true_n))
 if ff.get("diverged") or no_ff.get("diverged"):
     bad.append("a run diverged")
+if len(sys.argv) > 3:
+    aided = json.load(open(sys.argv[3] + "/metrics.json"))
+    if aided.get("aided_attitude") is not True or ff.get("aided_attitude") is not False:
+        bad.append("aided_attitude flags %r / %r, expected true / false" % (aided.get("aided_attitude"),
+                                                                             ff.get("aided_attitude")))
+    true_a = aided["rms_tilt_deg"]
+    print("check_feed_forward: true rms to q_d %.3f deg aided, %.3f deg unaided" % (true_a, true_f))
+    if not true_a < 0.5 * true_f:
+        bad.append("aided true rms %.3f deg, unaided %.3f: expected below half" % (true_a, true_f))
 for b in bad:
     print("check_feed_forward: " + b)
 print("check_feed_forward: rms to q_d of the estimate %.3f / %.3f deg, of the true attitude %.3f / %.3f deg "
