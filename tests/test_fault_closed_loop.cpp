@@ -5,9 +5,12 @@
 // estimate comes within 0.03 of the truth (and stays), the largest healthy-rotor estimate,
 // detection time and false detections.
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <utility>
 
 #include "quadftc/adaptive_ftc.hpp"
 #include "quadftc/allocation.hpp"
@@ -174,6 +177,91 @@ TEST(FaultClosedLoop, CompositeLyapunovNonIncreasing) {
   EXPECT_LE(c1.worst_increase, S(1e-4) * c1.v0);
   EXPECT_LE(c2.worst_increase, S(0.6) * c1.worst_increase + S(1e-7) * c1.v0);
   EXPECT_LT(c1.v_end, S(0.1) * g1.v_end);
+}
+
+// docs/theory.md §11.7: thrust and drag lost unequally. The campaign's composite law with the
+// altitude hold (sim::make_adaptive), a step fault at 3 s, 6 s of flight. Measured from
+// onset + 0.5 s to the end against the plant's truth: the faulted rotor's thrust and drag
+// parts, the largest part on a healthy rotor; over the whole run, false detections.
+struct SplitOutcome {
+  S worst_thrust_error = 0, worst_drag_error = 0, max_healthy = 0;
+  int false_detections = 0;
+  bool detected = false, unequal = false, drag_low_confidence = false;
+};
+
+SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta) {
+  sim::Scenario<S> sc = sim::make_scenario<S>(sim::ScenarioId::exp1, S(3), S(6));
+  sc.faults.rotor[0] = sim::RotorFault<S>{};
+  for (int s = 0; s < 4; ++s) {
+    if (alpha_beta[0](s) < S(1) || alpha_beta[1](s) < S(1)) {
+      sc.faults.rotor[static_cast<std::size_t>(s)] = sim::step_fault<S>(S(3), alpha_beta[0](s), alpha_beta[1](s));
+    }
+  }
+  sim::SimConfig<S> cfg = sim::default_config<S>(sc, 1u);
+  cfg.altitude_loop = true;
+  sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop(cfg,
+                                                   sim::make_adaptive<S>(false, true, quadftc::AdaptationMethod::composite));
+  SplitOutcome o;
+  std::uint8_t prev = 0u;
+  const long n = loop.step_count();
+  for (long k = 0; k < n; ++k) {
+    const S t = loop.step().t_s;
+    const auto& f = loop.controller().fault_report();
+    for (int s = 0; s < 4; ++s) {
+      const auto bit = static_cast<std::uint8_t>(1u << s);
+      const bool faulted = alpha_beta[0](s) < S(1) || alpha_beta[1](s) < S(1);
+      if ((f.detected & bit) && !(prev & bit) && (!faulted || t < S(3))) ++o.false_detections;
+      if (t < S(3.5)) continue;
+      if (faulted) {
+        o.worst_thrust_error = std::max(o.worst_thrust_error, std::abs(f.theta(s) - (S(1) - alpha_beta[0](s))));
+        o.worst_drag_error = std::max(o.worst_drag_error, std::abs(f.theta_drag(s) - (S(1) - alpha_beta[1](s))));
+      } else {
+        o.max_healthy = std::max({o.max_healthy, f.theta(s), f.theta_drag(s)});
+      }
+    }
+    prev = f.detected;
+  }
+  const auto& f = loop.controller().fault_report();
+  o.unequal = f.unequal_loss;
+  o.detected = f.detected != 0u;
+  o.drag_low_confidence = f.low_confidence != 0u;
+  return o;
+}
+
+TEST(FaultClosedLoop, UnequalLossIsIsolatedToTheFaultedRotor) {
+  // Drag lost more than thrust, and the other way round, on each rotor: without the isolation
+  // the coupled fit blames the rotor that spins the same way (0.1 and more on rotor 3 for
+  // rotor 1 at 0.75 / 0.5) and detects it.
+  for (int rotor = 0; rotor < 4; ++rotor) {
+    for (const auto& ab : {std::pair<S, S>{S(0.75), S(0.5)}, std::pair<S, S>{S(0.6), S(0.8)}}) {
+      std::array<Vec4<S>, 2> fault{Vec4<S>::Ones(), Vec4<S>::Ones()};
+      fault[0](rotor) = ab.first;
+      fault[1](rotor) = ab.second;
+      const SplitOutcome o = fly_split(fault);
+      std::printf("rotor %d alpha %.2f beta %.2f: thrust error %.4f, drag error %.4f (low confidence %d), max healthy "
+                  "%.4f, false detections %d, unequal %d\n",
+                  rotor + 1, ab.first, ab.second, o.worst_thrust_error, o.worst_drag_error, o.drag_low_confidence,
+                  o.max_healthy, o.false_detections, o.unequal);
+      EXPECT_TRUE(o.unequal);
+      EXPECT_LE(o.worst_thrust_error, S(0.03));
+      EXPECT_TRUE(o.worst_drag_error <= S(0.05) || o.drag_low_confidence);
+      EXPECT_LE(o.max_healthy, S(0.03));
+      EXPECT_EQ(o.false_detections, 0);
+    }
+  }
+}
+
+TEST(FaultClosedLoop, EqualLossOfTwoRotorsThatSpinTheSameWayStaysCoupled) {
+  // Rotors 1 and 3 ("+" frame, same spin) both at 0.85: the coupled fit has no rotor stronger
+  // than healthy, so no isolation (which would explain the pair by c and drag instead).
+  std::array<Vec4<S>, 2> fault{Vec4<S>(S(0.85), S(1), S(0.85), S(1)), Vec4<S>(S(0.85), S(1), S(0.85), S(1))};
+  const SplitOutcome o = fly_split(fault);
+  std::printf("rotors 1 and 3 at 0.85: worst error %.4f / %.4f, max healthy %.4f, unequal %d\n", o.worst_thrust_error,
+              o.worst_drag_error, o.max_healthy, o.unequal);
+  EXPECT_FALSE(o.unequal);
+  EXPECT_LE(o.worst_thrust_error, S(0.03));
+  EXPECT_LE(o.max_healthy, S(0.03));
+  EXPECT_EQ(o.false_detections, 0);
 }
 
 }  // namespace

@@ -377,6 +377,8 @@ TYPED_TEST(FaultEstimatorTest, EveryInvalidFieldIsNamedAndRefused) {
       {F::loss_theta_fraction, "loss_theta_fraction", [](P& p) { p.loss_theta_fraction = S(0); }},
       {F::loss_theta_fraction, "loss_theta_fraction", [](P& p) { p.loss_theta_fraction = S(1.01); }},
       {F::loss_speed_fraction, "loss_speed_fraction", [](P& p) { p.loss_speed_fraction = S(1); }},
+      {F::unequal_threshold, "unequal_threshold", [](P& p) { p.unequal_threshold = S(0); }},
+      {F::unequal_threshold, "unequal_threshold", [](P& p) { p.unequal_threshold = std::numeric_limits<S>::infinity(); }},
   };
   // Valid data for every estimator: hover speeds with 10 % less specific force than they
   // model, rotor 2's telemetry at zero, the allocation short in thrust and yaw.

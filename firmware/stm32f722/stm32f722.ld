@@ -40,8 +40,9 @@ SECTIONS
 
   /* quadftc code that must not take ITCM space: constructors and validate() (run once), with
    * the Eigen 4 x 4 inverse of MixerInverse (M^-1, computed once in AdaptiveFtc's
-   * constructor), the singular-allocation fallback and functions the compiler marked cold
-   * (the gyro-clip handling of AttitudeLoop, QUADFTC_COLD). Listed before .itcm_text, so
+   * constructor), the singular-allocation fallback with the 3 x 3 inverse of its damped
+   * pseudo-inverse, and functions the compiler marked cold (the gyro-clip handling of
+   * AttitudeLoop, the fault report's isolation: QUADFTC_COLD). Listed before .itcm_text, so
    * these are taken here first. */
   .text_cold :
   {
@@ -50,6 +51,7 @@ SECTIONS
     *(.text._ZN5Eigen8internal34compute_inverse_and_det_with_checkINS_6MatrixIfLi4ELi4E*)
     *(.text._ZN5Eigen8internal26call_dense_assignment_loopINS_6MatrixIfLi4ELi4ELi0ELi4ELi4EEENS_14CwiseNullaryOpINS0_18scalar_constant_opIfEES3_EENS0_13div_assign_op*)
     *(.text.*fallback_directions*)
+    *(.text._ZN5Eigen8internal15compute_inverseINS_6MatrixIfLi3ELi3E*)
     *(.text._ZNK7quadftc*8validateEv*)
     *(.text.unlikely .text.unlikely.*)
   } > FLASH

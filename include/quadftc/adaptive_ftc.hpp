@@ -446,7 +446,8 @@ class AdaptiveFtc {
                                                                              Vec::Ones() - theta_kappa_hat_))
                       .cwiseQuotient(estimator_.row_reference());
     const Vec wf = estimator_.filtered_omega_sq();
-    const Scalar c = estimator_.report().thrust_scale;
+    // The filter's own c (model_wrench uses it), not the report's (docs/theory.md §11.7).
+    const Scalar c = estimator_.parameters()(FaultEstimator<Scalar>::kScale);
     Vec g_rho = Vec::Zero();
     Vec g_kappa = Vec::Zero();
     for (int s = 0; s < 4; ++s) {

@@ -31,6 +31,7 @@
 #include <limits>
 #include <type_traits>
 
+#include "quadftc/detail/compiler.hpp"
 #include "quadftc/mixer.hpp"
 #include "quadftc/params.hpp"
 #include "quadftc/status.hpp"
@@ -76,6 +77,7 @@ enum class FaultEstimatorField : std::uint32_t {
   min_confidence = 1u << 24,
   loss_theta_fraction = 1u << 25,
   loss_speed_fraction = 1u << 26,
+  unequal_threshold = 1u << 27,
 };
 namespace detail {
 template <>
@@ -116,6 +118,10 @@ struct FaultEstimatorParams {
   Scalar min_confidence = Scalar(0.5);          ///< detection needs at least this confidence
   Scalar loss_theta_fraction = Scalar(0.98);    ///< complete loss: theta >= this * theta_max ...
   Scalar loss_speed_fraction = Scalar(0.2);     ///< ... or measured speed below this * modelled speed
+  /// Unequal thrust and drag loss (docs/theory.md §11.7): a thrust-part state below
+  /// -unequal_threshold means the fit needs a rotor stronger than healthy; until every
+  /// thrust-part state is below release_threshold the report isolates the thrust part.
+  Scalar unequal_threshold = Scalar(0.03);
 
   /// The fields outside their range (docs/design.md §10; the estimator refuses then):
   /// - model: coupled or independent.
@@ -134,6 +140,7 @@ struct FaultEstimatorParams {
   ///   detect_threshold < 1 and <= theta_max (when theta_max is valid): a detectable,
   ///   releasable fault.
   /// - min_confidence in [0, 1], loss_theta_fraction in (0, 1], loss_speed_fraction in [0, 1).
+  /// - unequal_threshold finite and > 0 (theta_max or more: the isolation never runs).
   [[nodiscard]] constexpr FaultEstimatorField validate() const noexcept {
     using detail::flag_unless;
     using detail::is_non_negative;
@@ -173,6 +180,7 @@ struct FaultEstimatorParams {
     e |= flag_unless(detail::in_range(min_confidence, Scalar(0), Scalar(1)), F::min_confidence);
     e |= flag_unless(loss_theta_fraction > Scalar(0) && loss_theta_fraction <= Scalar(1), F::loss_theta_fraction);
     e |= flag_unless(loss_speed_fraction >= Scalar(0) && loss_speed_fraction < Scalar(1), F::loss_speed_fraction);
+    e |= flag_unless(is_positive(unequal_threshold), F::unequal_threshold);
     return e;
   }
 };
@@ -209,6 +217,7 @@ struct FaultEstimatorParams {
     case F::min_confidence: return "min_confidence";
     case F::loss_theta_fraction: return "loss_theta_fraction";
     case F::loss_speed_fraction: return "loss_speed_fraction";
+    case F::unequal_threshold: return "unequal_threshold";
     default: return "none";
   }
 }
@@ -227,6 +236,7 @@ struct FaultReport {
   std::uint8_t detected = 0u;                       ///< threshold + hysteresis + persistence
   std::uint8_t complete_loss = 0u;                  ///< theta at the top of Theta or speed ~ 0
   std::uint8_t low_confidence = 0u;                 ///< drag part (or theta) below min_confidence
+  bool unequal_loss = false;                        ///< thrust and drag lost unequally (theory.md §11.7)
   bool authority_exceeded = false;                  ///< thrust or roll/pitch demand not allocated
   bool yaw_limited = false;                         ///< yaw demand not allocated
 };
@@ -266,6 +276,13 @@ class FaultEstimator {
       hover_w_ = Scalar(0);
     } else {
       set_model(vehicle);
+    }
+    // Thrust and yaw columns of M^-1: the directions of theta the roll and pitch rows do not
+    // see (docs/theory.md §11.7). A singular mixer leaves them zero: no isolation.
+    const Mat4<Scalar> inverse = mixer_.inverse();
+    if (all_finite(inverse) && !refused()) {
+      null_thrust_ = inverse.col(0);
+      null_yaw_ = inverse.col(3);
     }
     reset();
   }
@@ -377,6 +394,7 @@ class FaultEstimator {
     settle_left_s_ = Scalar(0);
     above_s_.setZero();
     below_s_.setZero();
+    unequal_ = false;
     report_ = FaultReport<Scalar>{};
   }
 
@@ -747,6 +765,124 @@ class FaultEstimator {
     }
     report_.thrust_scale = p_(kScale);
     for (int i = 0; i < 3; ++i) report_.torque_bias_nm(i) = p_(kBias + i) * row_ref_(1 + i);
+    // A thrust-part state well below zero (a rotor stronger than healthy) is what a fault
+    // with unequal thrust and drag loss leaves in the fit (docs/theory.md §11.7).
+    // The sign shows at the jump; later the slow nuisances can take it over, so it holds
+    // until every thrust-part state is below release_threshold again.
+    if (p_.template head<4>().minCoeff() < -params_.unequal_threshold) {
+      unequal_ = true;
+    } else if (p_.template head<4>().maxCoeff() < params_.release_threshold) {
+      unequal_ = false;
+    }
+    report_.unequal_loss = unequal_ && isolate();
+  }
+
+  // Unequal loss (docs/theory.md §11.7): the thrust part is the smallest theta >= 0 that
+  // differs from the fit only along the directions the roll and pitch rows do not see,
+  // theta_a = p + N x with N = diag(1/W_f) [M^-1 e_0, M^-1 e_3]; the thrust row's change goes
+  // to c, the yaw row's to the drag parts, rotor by rotor from the largest thrust part.
+  // Returns false (report unchanged) when the geometry gives no such point.
+  QUADFTC_COLD bool isolate() noexcept {
+    const Vec wf = filtered_omega_sq();
+    Vec n0, n1;
+    for (int s = 0; s < 4; ++s) {
+      if (!(wf(s) > Scalar(0))) return false;
+      n0(s) = null_thrust_(s) / wf(s);
+      n1(s) = null_yaw_(s) / wf(s);
+    }
+    const Vec pa = p_.template head<4>();
+    // min |pa + N x|^2 subject to pa + N x >= 0: a convex QP in two unknowns, solved by
+    // trying every active set of at most two constraints and keeping the feasible one of
+    // least cost (the optimum is one of them).
+    const Scalar g00 = n0.squaredNorm(), g01 = n0.dot(n1), g11 = n1.squaredNorm();
+    const Scalar det = g00 * g11 - g01 * g01;
+    if (!(det > Scalar(0)) || !std::isfinite(det)) return false;
+    const Scalar b0 = -n0.dot(pa), b1 = -n1.dot(pa);
+    Scalar best_cost = std::numeric_limits<Scalar>::infinity();
+    Vec best = pa;
+    const auto consider = [&](Scalar x0, Scalar x1) noexcept {
+      const Vec t = pa + x0 * n0 + x1 * n1;
+      if (!all_finite(t) || t.minCoeff() < Scalar(-1e-4)) return;
+      const Scalar cost = t.squaredNorm();
+      if (cost < best_cost) {
+        best_cost = cost;
+        best = t;
+      }
+    };
+    const Scalar u0 = (g11 * b0 - g01 * b1) / det, u1 = (g00 * b1 - g01 * b0) / det;
+    consider(u0, u1);
+    for (int i = 0; i < 4; ++i) {
+      // One active constraint: x = u + G^-1 a_i lambda with a_i . x = -pa_i.
+      const Scalar a0 = n0(i), a1 = n1(i);
+      const Scalar h0 = (g11 * a0 - g01 * a1) / det, h1 = (g00 * a1 - g01 * a0) / det;
+      const Scalar den = a0 * h0 + a1 * h1;
+      if (den > Scalar(0)) {
+        const Scalar lambda = (-pa(i) - a0 * u0 - a1 * u1) / den;
+        consider(u0 + lambda * h0, u1 + lambda * h1);
+      }
+      for (int j = i + 1; j < 4; ++j) {
+        const Scalar d = a0 * n1(j) - a1 * n0(j);
+        if (std::abs(d) <= Scalar(1e-6) * (std::abs(a0 * n1(j)) + std::abs(a1 * n0(j)))) continue;
+        consider((-pa(i) * n1(j) + pa(j) * a1) / d, (-pa(j) * a0 + pa(i) * n0(j)) / d);
+      }
+    }
+    if (!(best_cost < std::numeric_limits<Scalar>::infinity())) return false;
+    const Vec theta_a = best.cwiseMax(Scalar(0)).cwiseMin(params_.theta_max);
+    // Occam: the isolation stands only when it explains the data with fewer faulted rotors
+    // (>= release_threshold) than the coupled model's own nearest point with theta >= 0 (the
+    // fit shifted along n0 alone, the yaw row kept), and with at least one.
+    Scalar lo = -std::numeric_limits<Scalar>::infinity(), hi = std::numeric_limits<Scalar>::infinity();
+    for (int s = 0; s < 4; ++s) {
+      const Scalar bound = -pa(s) / n0(s);
+      if (n0(s) > Scalar(0) && bound > lo) lo = bound;
+      if (n0(s) < Scalar(0) && bound < hi) hi = bound;
+    }
+    const auto faults = [this](const Vec& t) noexcept {
+      int count = 0;
+      for (int s = 0; s < 4; ++s) count += t(s) >= params_.release_threshold ? 1 : 0;
+      return count;
+    };
+    const int isolated_faults = faults(theta_a);
+    if (isolated_faults == 0) return false;
+    if (lo <= hi && isolated_faults >= faults(pa + clamp(-n0.dot(pa) / g00, lo, hi) * n0)) return false;
+    // Thrust row: c keeps the fit's collective thrust.
+    const Scalar fit = mixer_.row(0).dot((Vec::Ones() - pa).cwiseProduct(wf));
+    const Scalar isolated = mixer_.row(0).dot((Vec::Ones() - theta_a).cwiseProduct(wf));
+    if (isolated > Scalar(0)) {
+      report_.thrust_scale = clamp(p_(kScale) * fit / isolated, params_.scale_min, params_.scale_max);
+    }
+    // Yaw row: the drag parts keep the fit's yaw torque, the difference placed on the faulted
+    // rotors (thrust part >= release_threshold) from the largest thrust part, each within
+    // Theta; what they cannot carry stays unexplained (a drag fault comes with a thrust one).
+    const Vec py = independent() ? Vec(p_.template segment<4>(kThetaBeta)) : pa;
+    Vec yaw_w;
+    for (int s = 0; s < 4; ++s) yaw_w(s) = mixer_(3, s) * wf(s);
+    Scalar rest = yaw_w.dot(py - theta_a);
+    Vec theta_b = theta_a;
+    Vec order_key = theta_a;
+    std::uint8_t changed = 0u;
+    for (int k = 0; k < 4; ++k) {
+      int s = 0;
+      order_key.maxCoeff(&s);
+      order_key(s) = -std::numeric_limits<Scalar>::infinity();
+      if (yaw_w(s) == Scalar(0) || theta_a(s) < params_.release_threshold) continue;
+      const Scalar delta = clamp(rest / yaw_w(s), -theta_a(s), params_.theta_max - theta_a(s));
+      theta_b(s) = theta_a(s) + delta;
+      rest -= yaw_w(s) * delta;
+      if (delta != Scalar(0)) changed = static_cast<std::uint8_t>(changed | (1u << static_cast<unsigned>(s)));
+    }
+    report_.theta = theta_a;
+    report_.theta_drag = theta_b;
+    // The yaw row cannot tell apart rotors that spin the same way: the drag part of every
+    // rotor sharing the yaw sign of a changed one is unidentified (confidence 0).
+    for (int s = 0; s < 4; ++s) {
+      for (int k = 0; k < 4; ++k) {
+        if ((changed & (1u << static_cast<unsigned>(k))) != 0u && yaw_w(s) * yaw_w(k) > Scalar(0)) {
+          report_.confidence_drag(s) = Scalar(0);
+        }
+      }
+    }
+    return true;
   }
 
   void detect(const Vec* measured, Scalar dt_s) noexcept {
@@ -793,11 +929,14 @@ class FaultEstimator {
   Vec command_prev_;
   Vec above_s_;
   Vec below_s_;
+  Vec null_thrust_ = Vec::Zero();
+  Vec null_yaw_ = Vec::Zero();
   FaultReport<Scalar> report_;
   Scalar cached_dt_ = Scalar(-1);
   Scalar last_nis_ = Scalar(0);
   Scalar settle_left_s_ = Scalar(0);
   bool filters_ready_ = false;
+  bool unequal_ = false;
   Scalar ad11_{}, ad12_{}, ad21_{}, ad22_{}, bd1_{}, bd2_{};
   Scalar gain_up_ = Scalar(1);
   Scalar gain_down_ = Scalar(1);

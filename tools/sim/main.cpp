@@ -365,6 +365,7 @@ int run(const Options& o, const Resolved<S>& rv, Controller controller) {
     f["low_confidence"] = bits4(fr.low_confidence);
     f["authority_exceeded"] = fr.authority_exceeded;
     f["yaw_limited"] = fr.yaw_limited;
+    f["unequal_loss"] = fr.unequal_loss;
     f["thrust_scale"] = num(static_cast<double>(fr.thrust_scale));
     f["estimator_time_s"] = num(static_cast<double>(fr.time_s));
     f["first_detect_time_s"] = times4(first_detect_time_s);
