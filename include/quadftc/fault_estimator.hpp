@@ -787,43 +787,53 @@ class FaultEstimator {
     Vec n0, n1;
     for (int s = 0; s < 4; ++s) {
       if (!(wf(s) > Scalar(0))) return false;
-      n0(s) = null_thrust_(s) / wf(s);
-      n1(s) = null_yaw_(s) / wf(s);
+      const Scalar inv_w = Scalar(1) / wf(s);
+      n0(s) = null_thrust_(s) * inv_w;
+      n1(s) = null_yaw_(s) * inv_w;
     }
     const Vec pa = p_.template head<4>();
     // min |pa + N x|^2 subject to pa + N x >= 0: a convex QP in two unknowns, solved by
     // trying every active set of at most two constraints and keeping the feasible one of
-    // least cost (the optimum is one of them).
+    // least cost (the optimum is one of them; a feasible unconstrained minimum is it).
     const Scalar g00 = n0.squaredNorm(), g01 = n0.dot(n1), g11 = n1.squaredNorm();
     const Scalar det = g00 * g11 - g01 * g01;
     if (!(det > Scalar(0)) || !std::isfinite(det)) return false;
+    const Scalar inv_det = Scalar(1) / det;
     const Scalar b0 = -n0.dot(pa), b1 = -n1.dot(pa);
     Scalar best_cost = std::numeric_limits<Scalar>::infinity();
     Vec best = pa;
+    // Candidate x: kept when feasible (a NaN fails both tests) and cheaper.
     const auto consider = [&](Scalar x0, Scalar x1) noexcept {
-      const Vec t = pa + x0 * n0 + x1 * n1;
-      if (!all_finite(t) || t.minCoeff() < Scalar(-1e-4)) return;
-      const Scalar cost = t.squaredNorm();
-      if (cost < best_cost) {
-        best_cost = cost;
-        best = t;
+      Scalar cost = Scalar(0);
+      Vec t;
+      for (int s = 0; s < 4; ++s) {
+        t(s) = pa(s) + x0 * n0(s) + x1 * n1(s);
+        if (!(t(s) >= Scalar(-1e-4))) return false;
+        cost += t(s) * t(s);
       }
+      if (!(cost < best_cost)) return true;
+      best_cost = cost;
+      best = t;
+      return true;
     };
-    const Scalar u0 = (g11 * b0 - g01 * b1) / det, u1 = (g00 * b1 - g01 * b0) / det;
-    consider(u0, u1);
-    for (int i = 0; i < 4; ++i) {
-      // One active constraint: x = u + G^-1 a_i lambda with a_i . x = -pa_i.
-      const Scalar a0 = n0(i), a1 = n1(i);
-      const Scalar h0 = (g11 * a0 - g01 * a1) / det, h1 = (g00 * a1 - g01 * a0) / det;
-      const Scalar den = a0 * h0 + a1 * h1;
-      if (den > Scalar(0)) {
-        const Scalar lambda = (-pa(i) - a0 * u0 - a1 * u1) / den;
-        consider(u0 + lambda * h0, u1 + lambda * h1);
-      }
-      for (int j = i + 1; j < 4; ++j) {
-        const Scalar d = a0 * n1(j) - a1 * n0(j);
-        if (std::abs(d) <= Scalar(1e-6) * (std::abs(a0 * n1(j)) + std::abs(a1 * n0(j)))) continue;
-        consider((-pa(i) * n1(j) + pa(j) * a1) / d, (-pa(j) * a0 + pa(i) * n0(j)) / d);
+    const Scalar u0 = (g11 * b0 - g01 * b1) * inv_det, u1 = (g00 * b1 - g01 * b0) * inv_det;
+    if (!consider(u0, u1)) {
+      for (int i = 0; i < 4; ++i) {
+        // One active constraint: x = u + G^-1 a_i lambda with a_i . x = -pa_i.
+        const Scalar a0 = n0(i), a1 = n1(i);
+        const Scalar h0 = (g11 * a0 - g01 * a1) * inv_det, h1 = (g00 * a1 - g01 * a0) * inv_det;
+        const Scalar den = a0 * h0 + a1 * h1;
+        if (den > Scalar(0)) {
+          const Scalar lambda = (-pa(i) - a0 * u0 - a1 * u1) / den;
+          (void)consider(u0 + lambda * h0, u1 + lambda * h1);
+        }
+        // Two active constraints i, j: the vertex a_i . x = -pa_i, a_j . x = -pa_j.
+        for (int k = i + 1; k < 4; ++k) {
+          const Scalar d = a0 * n1(k) - a1 * n0(k);
+          if (std::abs(d) <= Scalar(1e-6) * (std::abs(a0 * n1(k)) + std::abs(a1 * n0(k)))) continue;
+          const Scalar inv_d = Scalar(1) / d;
+          (void)consider((pa(k) * a1 - pa(i) * n1(k)) * inv_d, (pa(i) * n0(k) - pa(k) * a0) * inv_d);
+        }
       }
     }
     if (!(best_cost < std::numeric_limits<Scalar>::infinity())) return false;
