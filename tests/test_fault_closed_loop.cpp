@@ -264,4 +264,61 @@ TEST(FaultClosedLoop, EqualLossOfTwoRotorsThatSpinTheSameWayStaysCoupled) {
   EXPECT_EQ(o.false_detections, 0);
 }
 
+// docs/theory.md §11.8: no fault, the campaign's altitude hold, 6 s, with the IMU noise of the
+// sensor model (scale 1) and three times it. Measured: the largest rotor estimate of the run
+// and the yaw row's learnt measurement variance at the end, with the noise learnt (default)
+// and with it fixed at the nominal stds (noise_adapt_time_s = 0).
+struct NoiseOutcome {
+  S max_estimate = 0;
+  S yaw_variance = 0;
+  int detections = 0;
+};
+
+NoiseOutcome fly_noise(S noise_scale, S adapt_time_s, unsigned seed) {
+  sim::Scenario<S> sc = sim::make_scenario<S>(sim::ScenarioId::exp1, S(3), S(6));
+  sc.faults.rotor[0] = sim::RotorFault<S>{};
+  sim::SimConfig<S> cfg = sim::default_config<S>(sc, seed);
+  cfg.altitude_loop = true;
+  cfg.mismatch.imu_noise_scale = noise_scale;
+  const quadftc::VehicleParams<S> v = quadftc::presets::paper_testbed<S>();
+  quadftc::AdaptiveOptions<S> ao;
+  ao.method = quadftc::AdaptationMethod::composite;
+  ao.estimator.noise_adapt_time_s = adapt_time_s;
+  sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop(
+      cfg, quadftc::AdaptiveFtc<S>(v, quadftc::presets::tuned_gains<S>(), quadftc::presets::tuned_adaptation<S>(),
+                                   quadftc::plus_mixer<S>(v), sim::law_options<S>(true), ao));
+  NoiseOutcome o;
+  const long n = loop.step_count();
+  for (long k = 0; k < n; ++k) {
+    (void)loop.step();
+    const auto& f = loop.controller().fault_report();
+    o.max_estimate = std::max({o.max_estimate, f.theta.maxCoeff(), f.theta_drag.maxCoeff()});
+    if (f.detected != 0u) ++o.detections;
+  }
+  o.yaw_variance = loop.controller().estimator().noise_variance()(3);
+  return o;
+}
+
+TEST(FaultClosedLoop, LearntMeasurementNoiseKeepsHealthyEstimatesSmall) {
+  const S nominal = quadftc::FaultEstimatorParams<S>{}.torque_noise_std * quadftc::FaultEstimatorParams<S>{}.torque_noise_std;
+  for (const unsigned seed : {1u, 2u}) {
+    const NoiseOutcome learnt = fly_noise(S(3), S(0.5), seed);
+    const NoiseOutcome fixed = fly_noise(S(3), S(0), seed);
+    const NoiseOutcome quiet = fly_noise(S(1), S(0.5), seed);
+    std::printf("seed %u, 3x IMU noise: largest estimate %.4f learnt, %.4f fixed; yaw-row variance %.3g (3x) %.3g (1x),"
+                " nominal %.3g; detections %d / %d\n",
+                seed, learnt.max_estimate, fixed.max_estimate, learnt.yaw_variance, quiet.yaw_variance, nominal,
+                learnt.detections, fixed.detections);
+    // Fixed noise stds are the reference: the learnt ones must do clearly better.
+    EXPECT_LT(learnt.max_estimate, S(0.75) * fixed.max_estimate);
+    EXPECT_LE(learnt.max_estimate, S(0.05));
+    EXPECT_EQ(learnt.detections, 0);
+    // 9x the sensor noise variance must show in the learnt variance (well above the 1x run's),
+    // which never goes below nominal. No upper bound: in closed loop the noise also moves the
+    // vehicle, and the model errors grow with that motion (measured: 10.6x for seed 1).
+    EXPECT_GT(learnt.yaw_variance, S(3) * quiet.yaw_variance);
+    EXPECT_GE(quiet.yaw_variance, nominal);
+  }
+}
+
 }  // namespace

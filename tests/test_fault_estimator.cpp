@@ -379,6 +379,9 @@ TYPED_TEST(FaultEstimatorTest, EveryInvalidFieldIsNamedAndRefused) {
       {F::loss_speed_fraction, "loss_speed_fraction", [](P& p) { p.loss_speed_fraction = S(1); }},
       {F::unequal_threshold, "unequal_threshold", [](P& p) { p.unequal_threshold = S(0); }},
       {F::unequal_threshold, "unequal_threshold", [](P& p) { p.unequal_threshold = std::numeric_limits<S>::infinity(); }},
+      {F::noise_adapt_time_s, "noise_adapt_time_s", [](P& p) { p.noise_adapt_time_s = S(-1); }},
+      {F::noise_max_scale, "noise_max_scale", [](P& p) { p.noise_max_scale = S(0.5); }},
+      {F::noise_max_scale, "noise_max_scale", [](P& p) { p.noise_max_scale = std::numeric_limits<S>::quiet_NaN(); }},
   };
   // Valid data for every estimator: hover speeds with 10 % less specific force than they
   // model, rotor 2's telemetry at zero, the allocation short in thrust and yaw.

@@ -78,6 +78,8 @@ enum class FaultEstimatorField : std::uint32_t {
   loss_theta_fraction = 1u << 25,
   loss_speed_fraction = 1u << 26,
   unequal_threshold = 1u << 27,
+  noise_adapt_time_s = 1u << 28,
+  noise_max_scale = 1u << 29,
 };
 namespace detail {
 template <>
@@ -121,7 +123,12 @@ struct FaultEstimatorParams {
   /// Unequal thrust and drag loss (docs/theory.md §11.7): a thrust-part state below
   /// -unequal_threshold means the fit needs a rotor stronger than healthy; until every
   /// thrust-part state is below release_threshold the report isolates the thrust part.
-  Scalar unequal_threshold = Scalar(0.03);
+  Scalar unequal_threshold = Scalar(0.02);
+  /// Measurement noise of each row learnt from its innovations (docs/theory.md §11.8):
+  /// time constant of the average [s] (0: the noise stds above, fixed) and the largest
+  /// variance it may reach, as a multiple of the nominal one (never below nominal).
+  Scalar noise_adapt_time_s = Scalar(0.5);
+  Scalar noise_max_scale = Scalar(100);
 
   /// The fields outside their range (docs/design.md §10; the estimator refuses then):
   /// - model: coupled or independent.
@@ -141,6 +148,7 @@ struct FaultEstimatorParams {
   ///   releasable fault.
   /// - min_confidence in [0, 1], loss_theta_fraction in (0, 1], loss_speed_fraction in [0, 1).
   /// - unequal_threshold finite and > 0 (theta_max or more: the isolation never runs).
+  /// - noise_adapt_time_s finite and >= 0; noise_max_scale finite and >= 1.
   [[nodiscard]] constexpr FaultEstimatorField validate() const noexcept {
     using detail::flag_unless;
     using detail::is_non_negative;
@@ -181,6 +189,8 @@ struct FaultEstimatorParams {
     e |= flag_unless(loss_theta_fraction > Scalar(0) && loss_theta_fraction <= Scalar(1), F::loss_theta_fraction);
     e |= flag_unless(loss_speed_fraction >= Scalar(0) && loss_speed_fraction < Scalar(1), F::loss_speed_fraction);
     e |= flag_unless(is_positive(unequal_threshold), F::unequal_threshold);
+    e |= flag_unless(is_non_negative(noise_adapt_time_s), F::noise_adapt_time_s);
+    e |= flag_unless(is_positive(noise_max_scale) && noise_max_scale >= Scalar(1), F::noise_max_scale);
     return e;
   }
 };
@@ -218,6 +228,8 @@ struct FaultEstimatorParams {
     case F::loss_theta_fraction: return "loss_theta_fraction";
     case F::loss_speed_fraction: return "loss_speed_fraction";
     case F::unequal_threshold: return "unequal_threshold";
+    case F::noise_adapt_time_s: return "noise_adapt_time_s";
+    case F::noise_max_scale: return "noise_max_scale";
     default: return "none";
   }
 }
@@ -340,6 +352,8 @@ class FaultEstimator {
   void interrupt() noexcept { filters_ready_ = false; }
   /// True when the filtered signals are valid (started, filters settled).
   [[nodiscard]] bool ready() const noexcept { return started_ && filters_ready_ && settle_left_s_ <= Scalar(0); }
+  /// Measurement noise variance of the four normalised rows in use (docs/theory.md §11.8).
+  [[nodiscard]] const Vec& noise_variance() const noexcept { return noise_var_; }
   /// Normalised innovation squared of the last accepted sample (4 rows, prior covariance).
   [[nodiscard]] Scalar innovation_squared() const noexcept { return last_nis_; }
 
@@ -395,6 +409,9 @@ class FaultEstimator {
     above_s_.setZero();
     below_s_.setZero();
     unequal_ = false;
+    noise_floor_(0) = params_.thrust_noise_std * params_.thrust_noise_std;
+    noise_floor_.template tail<3>().setConstant(params_.torque_noise_std * params_.torque_noise_std);
+    noise_var_ = noise_floor_;
     report_ = FaultReport<Scalar>{};
   }
 
@@ -579,8 +596,7 @@ class FaultEstimator {
     }
     const Vec y = measured_wrench();
     const Vec wf = filtered_omega_sq();
-    const Scalar r_thrust = params_.thrust_noise_std * params_.thrust_noise_std;
-    const Scalar r_torque = params_.torque_noise_std * params_.torque_noise_std;
+    const Scalar r[4] = {noise_var_(0), noise_var_(1), noise_var_(2), noise_var_(3)};
     // Jacobians and innovations e = (y - h) / ref at the current p. With
     // theta_h[k][s] = -M_ks W_s / ref_k (times c for row 0) the model rows are
     // c M_0 . (eta_a W) / ref_0 = c extra0 and -theta_h[k] . eta + b_k.
@@ -618,14 +634,27 @@ class FaultEstimator {
     // (normalised innovation squared above jump_threshold), the faults' variance is raised
     // by the jump variance, so the jump is attributed to the rotors and not to the slow
     // nuisances (docs/theory.md §11.4).
-    const Scalar s0 = h_dot<0>(theta_h, extra0, g[0], yaw_theta) + r_thrust;
-    const Scalar s1 = h_dot<1>(theta_h, extra0, g[1], yaw_theta) + r_torque;
-    const Scalar s2 = h_dot<2>(theta_h, extra0, g[2], yaw_theta) + r_torque;
-    const Scalar s3 = h_dot<3>(theta_h, extra0, g[3], yaw_theta) + r_torque;
+    const Scalar s0 = h_dot<0>(theta_h, extra0, g[0], yaw_theta) + r[0];
+    const Scalar s1 = h_dot<1>(theta_h, extra0, g[1], yaw_theta) + r[1];
+    const Scalar s2 = h_dot<2>(theta_h, extra0, g[2], yaw_theta) + r[2];
+    const Scalar s3 = h_dot<3>(theta_h, extra0, g[3], yaw_theta) + r[3];
     const Scalar nis = e[0] * e[0] / s0 + e[1] * e[1] / s1 + e[2] * e[2] / s2 + e[3] * e[3] / s3;
     last_nis_ = nis;
     // Start-up: what the model gets wrong from take-off is the nuisances' (no jumps, no walk).
     const bool settled = report_.time_s >= params_.startup_s;
+    // Measurement noise from the innovations (docs/theory.md §11.8): the average of
+    // e_k^2 - H_k P H_k^T, outside start-up and jumps, kept in [nominal, max_scale nominal].
+    if (nis <= params_.jump_threshold && params_.noise_adapt_time_s > Scalar(0)) {
+      const Scalar a = clamp(dt_s / params_.noise_adapt_time_s, Scalar(0), Scalar(1));
+      const Scalar top = params_.noise_max_scale;
+      const Scalar sk[4] = {s0, s1, s2, s3};
+      for (int k = 0; k < 4; ++k) {
+        // e^2 - H P H^T - r = e^2 - s (r is the variance in use).
+        const Scalar v = noise_var_(k) + a * (e[k] * e[k] - sk[k]);
+        const Scalar floor = noise_floor_(k);
+        noise_var_(k) = v > floor ? (v < top * floor ? v : top * floor) : floor;
+      }
+    }
     if (settled && nis > params_.jump_threshold) {
       // P + J (J: the jump on the fault variances), so g[k] += J H_k.
       const Scalar jump = params_.fault_jump_std * params_.fault_jump_std;
@@ -652,7 +681,7 @@ class FaultEstimator {
           g[k][i] = acc;
         }
       }
-      const Scalar s = h_dot<k>(theta_h, extra0, g[k], yaw_theta) + (k == 0 ? r_thrust : r_torque);
+      const Scalar s = h_dot<k>(theta_h, extra0, g[k], yaw_theta) + r[k];
       if (!(s > Scalar(0) && s <= std::numeric_limits<Scalar>::max())) {  // row skipped: no change from it
         inv_s[k] = Scalar(0);
         gain[k] = Scalar(0);
@@ -769,9 +798,14 @@ class FaultEstimator {
     // with unequal thrust and drag loss leaves in the fit (docs/theory.md §11.7).
     // The sign shows at the jump; later the slow nuisances can take it over, so it holds
     // until every thrust-part state is below release_threshold again.
-    if (p_.template head<4>().minCoeff() < -params_.unequal_threshold) {
+    Scalar lowest = p_(0), highest = p_(0);
+    for (int s = 1; s < 4; ++s) {
+      lowest = p_(s) < lowest ? p_(s) : lowest;
+      highest = p_(s) > highest ? p_(s) : highest;
+    }
+    if (lowest < -params_.unequal_threshold) {
       unequal_ = true;
-    } else if (p_.template head<4>().maxCoeff() < params_.release_threshold) {
+    } else if (highest < params_.release_threshold) {
       unequal_ = false;
     }
     report_.unequal_loss = unequal_ && isolate();
@@ -939,6 +973,8 @@ class FaultEstimator {
   Vec command_prev_;
   Vec above_s_;
   Vec below_s_;
+  Vec noise_var_ = Vec::Ones();    // measurement noise variance of each row (§11.8)
+  Vec noise_floor_ = Vec::Ones();  // the configured (nominal) variances
   Vec null_thrust_ = Vec::Zero();
   Vec null_yaw_ = Vec::Zero();
   FaultReport<Scalar> report_;
