@@ -643,7 +643,7 @@ class FaultEstimator {
     // Start-up: what the model gets wrong from take-off is the nuisances' (no jumps, no walk).
     const bool settled = report_.time_s >= params_.startup_s;
     // Measurement noise from the innovations (docs/theory.md §11.8): the average of
-    // e_k^2 - H_k P H_k^T, outside start-up and jumps, kept in [nominal, max_scale nominal].
+    // e_k^2 - H_k P H_k^T over the samples that are not jumps, kept in [nominal, max_scale nominal].
     if (nis <= params_.jump_threshold && params_.noise_adapt_time_s > Scalar(0)) {
       const Scalar a = clamp(dt_s / params_.noise_adapt_time_s, Scalar(0), Scalar(1));
       const Scalar top = params_.noise_max_scale;
@@ -877,6 +877,7 @@ class FaultEstimator {
     // fit shifted along n0 alone, the yaw row kept), and with at least one.
     Scalar lo = -std::numeric_limits<Scalar>::infinity(), hi = std::numeric_limits<Scalar>::infinity();
     for (int s = 0; s < 4; ++s) {
+      if (n0(s) == Scalar(0)) continue;
       const Scalar bound = -pa(s) / n0(s);
       if (n0(s) > Scalar(0) && bound > lo) lo = bound;
       if (n0(s) < Scalar(0) && bound < hi) hi = bound;
