@@ -826,10 +826,32 @@ class FaultEstimator {
       n1(s) = null_yaw_(s) * inv_w;
     }
     const Vec pa = p_.template head<4>();
+    // Occam: the isolation stands only when it explains the data with fewer faulted rotors
+    // (>= release_threshold) than the coupled model's own nearest point with theta >= 0 (the
+    // fit shifted along n0 alone, the yaw row kept), and with at least one. So a coupled
+    // point with at most one faulted rotor ends it here, before the QP.
+    const auto faults = [this](const Vec& t) noexcept {
+      int count = 0;
+      for (int s = 0; s < 4; ++s) count += t(s) >= params_.release_threshold ? 1 : 0;
+      return count;
+    };
+    Scalar lo = -std::numeric_limits<Scalar>::infinity(), hi = std::numeric_limits<Scalar>::infinity();
+    for (int s = 0; s < 4; ++s) {
+      if (n0(s) == Scalar(0)) continue;
+      const Scalar bound = -pa(s) / n0(s);
+      if (n0(s) > Scalar(0) && bound > lo) lo = bound;
+      if (n0(s) < Scalar(0) && bound < hi) hi = bound;
+    }
+    const Scalar g00 = n0.squaredNorm();
+    if (!(g00 > Scalar(0))) return false;
+    // No coupled point with theta >= 0 (lo > hi): more faults than rotors, so any isolation
+    // with at least one faulted rotor needs fewer.
+    const int coupled_faults = lo <= hi ? faults(pa + clamp(-n0.dot(pa) / g00, lo, hi) * n0) : 5;
+    if (coupled_faults <= 1) return false;
     // min |pa + N x|^2 subject to pa + N x >= 0: a convex QP in two unknowns, solved by
     // trying every active set of at most two constraints and keeping the feasible one of
     // least cost (the optimum is one of them; a feasible unconstrained minimum is it).
-    const Scalar g00 = n0.squaredNorm(), g01 = n0.dot(n1), g11 = n1.squaredNorm();
+    const Scalar g01 = n0.dot(n1), g11 = n1.squaredNorm();
     const Scalar det = g00 * g11 - g01 * g01;
     if (!(det > Scalar(0)) || !std::isfinite(det)) return false;
     const Scalar inv_det = Scalar(1) / det;
@@ -872,24 +894,8 @@ class FaultEstimator {
     }
     if (!(best_cost < std::numeric_limits<Scalar>::infinity())) return false;
     const Vec theta_a = best.cwiseMax(Scalar(0)).cwiseMin(params_.theta_max);
-    // Occam: the isolation stands only when it explains the data with fewer faulted rotors
-    // (>= release_threshold) than the coupled model's own nearest point with theta >= 0 (the
-    // fit shifted along n0 alone, the yaw row kept), and with at least one.
-    Scalar lo = -std::numeric_limits<Scalar>::infinity(), hi = std::numeric_limits<Scalar>::infinity();
-    for (int s = 0; s < 4; ++s) {
-      if (n0(s) == Scalar(0)) continue;
-      const Scalar bound = -pa(s) / n0(s);
-      if (n0(s) > Scalar(0) && bound > lo) lo = bound;
-      if (n0(s) < Scalar(0) && bound < hi) hi = bound;
-    }
-    const auto faults = [this](const Vec& t) noexcept {
-      int count = 0;
-      for (int s = 0; s < 4; ++s) count += t(s) >= params_.release_threshold ? 1 : 0;
-      return count;
-    };
     const int isolated_faults = faults(theta_a);
-    if (isolated_faults == 0) return false;
-    if (lo <= hi && isolated_faults >= faults(pa + clamp(-n0.dot(pa) / g00, lo, hi) * n0)) return false;
+    if (isolated_faults == 0 || isolated_faults >= coupled_faults) return false;
     // Thrust row: c keeps the fit's collective thrust.
     const Scalar fit = mixer_.row(0).dot((Vec::Ones() - pa).cwiseProduct(wf));
     const Scalar isolated = mixer_.row(0).dot((Vec::Ones() - theta_a).cwiseProduct(wf));
