@@ -86,13 +86,16 @@ inline std::string shared_path(const std::string& relative) {
 }  // namespace quadftc::test
 
 // Counting replacements of the global allocation functions (one definition per test binary).
-void* operator new(std::size_t size) {
+// Not inlined: GCC 12 at -O3 would otherwise see malloc inside operator new and free inside
+// operator delete in one function and warn about a mismatch that is not one
+// (-Wmismatched-new-delete, and -Wstringop-overflow on the sizes it then infers).
+[[gnu::noinline]] void* operator new(std::size_t size) {
   ++quadftc::test::heap_allocations();
   if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
   throw std::bad_alloc();
 }
 void* operator new[](std::size_t size) { return ::operator new(size); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete(void* p) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete[](void* p) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete[](void* p, std::size_t) noexcept { std::free(p); }

@@ -24,10 +24,10 @@ namespace replay = quadftc::tools::replay;
 // Writes a ULog byte stream.
 class Writer {
  public:
-  explicit Writer(std::uint8_t version = 1, std::uint64_t start_us = 1234) {
-    const std::uint8_t magic[7] = {0x55, 0x4c, 0x6f, 0x67, 0x01, 0x12, 0x35};
-    bytes.insert(bytes.end(), magic, magic + 7);
-    bytes.push_back(version);
+  // The magic as the vector's initial value: GCC 12 at -O3 misreads an insert into the empty
+  // vector as an overflow (-Wstringop-overflow).
+  explicit Writer(std::uint8_t version = 1, std::uint64_t start_us = 1234)
+      : bytes{0x55, 0x4c, 0x6f, 0x67, 0x01, 0x12, 0x35, version} {
     u64(bytes, start_us);
   }
   static void u16(std::vector<std::uint8_t>& b, std::uint16_t v) {
