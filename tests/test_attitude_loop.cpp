@@ -303,6 +303,43 @@ TYPED_TEST(AttitudeLoopTest, LinearAccelerationAidKeepsTheFilterLevel) {
   EXPECT_LT(tilt_deg(aided.filter().attitude()), S(0.01));
 }
 
+// Rotor speeds measured with the sample (AttitudeLoop::step_measured, ESC telemetry) reach the
+// composite law's fault estimator in place of its motor model: after 0.5 s of constant
+// telemetry its filtered squared speeds are the telemetry's squares, not the commands'.
+// Unusable telemetry (NaN, negative) is flagged bad_state and the model is used: the
+// estimator keeps running (its clock advances) and its speeds follow the commands again.
+TYPED_TEST(AttitudeLoopTest, RotorSpeedTelemetryFeedsTheFaultEstimator) {
+  using S = TypeParam;
+  const Setpoint<S> sp{Quat<S>::Identity(), S(0)};
+  const Vec3<S> level(S(0), S(0), -this->tb.vehicle.gravity_mps2);
+  auto loop = this->tb.loop(this->tb.adaptive());
+  ImuSample<S> imu{Vec3<S>::Zero(), level, Vec3<S>::Zero(), false};
+  const Vec4<S> speed(S(9000), S(10000), S(11000), S(12000));
+  StepResult<S> r;
+  for (int i = 0; i < 500; ++i) {
+    r = loop.step_measured(imu, speed, sp, S(1e-3));
+    ASSERT_FALSE(quadftc::has(r.status, Status::bad_state)) << i;
+  }
+  const auto& est = loop.controller().estimator();
+  for (int s = 0; s < 4; ++s) {
+    EXPECT_NEAR(est.filtered_omega_sq()(s), speed(s) * speed(s), S(1e-3) * speed(s) * speed(s)) << s;
+  }
+  for (const S bad : {std::numeric_limits<S>::quiet_NaN(), S(-1)}) {
+    Vec4<S> broken = speed;
+    broken(2) = bad;
+    const S before = est.report().time_s;
+    for (int i = 0; i < 500; ++i) {
+      r = loop.step_measured(imu, broken, sp, S(1e-3));
+      ASSERT_TRUE(quadftc::has(r.status, Status::bad_state)) << i;
+      ASSERT_TRUE(quadftc::all_finite(r.omega_sq)) << i;
+    }
+    EXPECT_NEAR(est.report().time_s - before, S(0.5), S(1e-3));
+    for (int s = 0; s < 4; ++s) {
+      EXPECT_NEAR(est.filtered_omega_sq()(s), r.omega_sq(s), S(0.02) * r.omega_sq(s)) << s;
+    }
+  }
+}
+
 TYPED_TEST(AttitudeLoopTest, ClippedGyroIsFlaggedAndItsMissedRotationAddedBack) {
   using S = TypeParam;
   const S range = S(2000) * Constants<S>::deg_to_rad();

@@ -37,20 +37,34 @@ struct Outcome {
   bool finite = true;
 };
 
-Outcome fly(int rotor, S alpha, S mass_factor, quadftc::AdaptationMethod method, S duration_s = S(7)) {
+// Plant motors other than the estimator's model, and what the loop is given.
+struct Extras {
+  S motor_tau_s = S(0);    // > 0: the plant's rotor lag, spin-up and spin-down [s]
+  bool telemetry = false;  // SimConfig::esc_telemetry: the plant's rotor speeds every sample
+  bool altitude = false;   // the campaign's altitude hold
+};
+
+Outcome fly(int rotor, S alpha, S mass_factor, quadftc::AdaptationMethod method, S duration_s = S(7),
+            const Extras& extras = {}) {
   sim::Scenario<S> sc = sim::make_scenario<S>(sim::ScenarioId::exp1, S(5), duration_s);
   sc.faults.rotor[0] = sim::RotorFault<S>{};
   const bool faulted = rotor >= 0;
   if (faulted) sc.faults.rotor[static_cast<std::size_t>(rotor)] = sim::step_fault<S>(S(5), alpha, alpha);
   sim::SimConfig<S> cfg = sim::default_config<S>(sc, 1u);
   cfg.vehicle.mass_kg *= mass_factor;  // the plant only; the controller keeps the nominal mass
+  if (extras.motor_tau_s > S(0)) {
+    cfg.mismatch.motor_time_constant_up_s = extras.motor_tau_s;
+    cfg.mismatch.motor_time_constant_down_s = extras.motor_tau_s;
+  }
+  cfg.esc_telemetry = extras.telemetry;
+  cfg.altitude_loop = extras.altitude;
   const quadftc::VehicleParams<S> v = quadftc::presets::paper_testbed<S>();
   quadftc::AdaptiveOptions<S> ao;
   ao.method = method;
   ao.saturation = method == quadftc::AdaptationMethod::gradient ? quadftc::SaturationPolicy::freeze_saturated
                                                                  : quadftc::SaturationPolicy::prediction_only;
   const quadftc::AdaptiveFtc<S> ftc(v, quadftc::presets::tuned_gains<S>(), quadftc::presets::tuned_adaptation<S>(),
-                                    quadftc::plus_mixer<S>(v), sim::law_options<S>(false), ao);
+                                    quadftc::plus_mixer<S>(v), sim::law_options<S>(extras.altitude), ao);
   sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop(cfg, ftc);
   Outcome o;
   const S truth = S(1) - alpha;
@@ -262,6 +276,27 @@ TEST(FaultClosedLoop, EqualLossOfTwoRotorsThatSpinTheSameWayStaysCoupled) {
   EXPECT_LE(o.worst_thrust_error, S(0.03));
   EXPECT_LE(o.max_healthy, S(0.03));
   EXPECT_EQ(o.false_detections, 0);
+}
+
+// docs/theory.md §11.9: plant motors four times slower to spin up (50 ms) than the estimator's
+// model (12.5 ms up, 25 ms down), rotor 1 at 0.8 in the campaign's altitude hold. The model's
+// speeds run ahead of the rotors' whenever the command moves; with the composite law the
+// error feeds a limit cycle and healthy rotors are blamed. Measured speeds (ESC telemetry)
+// remove the model from the regressor: the same targets as with matched motors.
+TEST(FaultClosedLoop, RotorSpeedTelemetryRemovesTheMotorLagError) {
+  const auto composite = quadftc::AdaptationMethod::composite;
+  const Outcome model = fly(0, S(0.8), S(1), composite, S(9), Extras{S(0.05), false, true});
+  const Outcome measured = fly(0, S(0.8), S(1), composite, S(9), Extras{S(0.05), true, true});
+  std::printf("plant motor lag 50 ms: max healthy %.4f / %.4f, false detections %d / %d, within 0.03 after %.3f / %.3f s,"
+              " detect %.3f / %.3f s (motor model / telemetry)\n",
+              model.max_healthy, measured.max_healthy, model.false_detections, measured.false_detections, model.within_s,
+              measured.within_s, model.detect_s, measured.detect_s);
+  EXPECT_TRUE(model.finite && measured.finite);
+  EXPECT_GT(model.max_healthy, S(0.05));  // the mismatch this test is about is there
+  EXPECT_LE(measured.max_healthy, S(0.03));
+  EXPECT_EQ(measured.false_detections, 0);
+  EXPECT_LE(measured.within_s, S(0.5));
+  EXPECT_LE(measured.detect_s, S(0.1));
 }
 
 // docs/theory.md §11.8: no fault, the campaign's altitude hold, 6 s, with the IMU noise of the

@@ -204,12 +204,13 @@ class AdaptiveFtc {
   }
 
   /// One IMU sample for the estimator: gyro, specific force, the squared speeds applied this
-  /// step, dt, the allocation's status. Call before adapt() in the same step (AttitudeLoop does).
-  /// Only with Estimation::fault_estimator, as the three members below.
+  /// step, dt, the allocation's status and, when not null, the rotor speeds measured at this
+  /// instant (ESC telemetry: FaultEstimator::update_measured). Call before adapt() in the same
+  /// step (AttitudeLoop does). Only with Estimation::fault_estimator, as the three members below.
   template <bool B = kEstimator, std::enable_if_t<B, int> = 0>
   Status observe(const Vec3<Scalar>& gyro_rad_s, const Vec3<Scalar>& specific_force_mps2, const Vec& applied_omega_sq,
-                 Scalar dt_s, Status allocation_status = Status::ok) noexcept {
-    return estimator_.update(gyro_rad_s, specific_force_mps2, applied_omega_sq, dt_s, allocation_status);
+                 Scalar dt_s, Status allocation_status = Status::ok, const Vec* measured_speed = nullptr) noexcept {
+    return estimator_.update(gyro_rad_s, specific_force_mps2, applied_omega_sq, measured_speed, dt_s, allocation_status);
   }
   /// A gap in the estimator's data (AttitudeLoop: gyro clipped): filters restart at the next sample.
   template <bool B = kEstimator, std::enable_if_t<B, int> = 0>

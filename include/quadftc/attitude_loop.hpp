@@ -136,7 +136,22 @@ class AttitudeLoop {
                                         const StageHook& hook = {}) noexcept {
     const Status config = status();
     if (has(config, Status::bad_params)) return refused(filter_.attitude(), config);
-    return filter_and_run(imu, setpoint, dt_s, position_z_m, velocity_z_mps, hook);
+    return filter_and_run(imu, setpoint, dt_s, position_z_m, velocity_z_mps, hook, nullptr);
+  }
+
+  /// step() with the rotor speeds measured at this sample [unit of rho] (ESC telemetry, e.g.
+  /// bidirectional DShot eRPM). A controller's fault estimator then takes them instead of its
+  /// motor model (FaultEstimator::update_measured; docs/theory.md §11.9); a controller
+  /// without one ignores them. A non-finite or negative speed: this sample uses the model,
+  /// bad_state is raised.
+  template <class StageHook = NoStageHook>
+  [[nodiscard]] StepResult<Scalar> step_measured(const ImuSample<Scalar>& imu, const Vec4<Scalar>& rotor_speed,
+                                                 const Setpoint<Scalar>& setpoint, Scalar dt_s,
+                                                 Scalar position_z_m = Scalar(0), Scalar velocity_z_mps = Scalar(0),
+                                                 const StageHook& hook = {}) noexcept {
+    const Status config = status();
+    if (has(config, Status::bad_params)) return refused(filter_.attitude(), config);
+    return filter_and_run(imu, setpoint, dt_s, position_z_m, velocity_z_mps, hook, &rotor_speed);
   }
 
   /// The step without the filter, for simulations and tests that feed the state directly:
@@ -210,14 +225,24 @@ class AttitudeLoop {
   template <class StageHook>
   [[nodiscard]] StepResult<Scalar> filter_and_run(const ImuSample<Scalar>& imu, const Setpoint<Scalar>& setpoint,
                                                   Scalar dt_s, Scalar position_z_m, Scalar velocity_z_mps,
-                                                  const StageHook& hook) noexcept {
+                                                  const StageHook& hook, const Vec4<Scalar>* telemetry) noexcept {
     Status filter_status = clip_.engaged(imu.gyro_rad_s) ? begin_clipped(imu.gyro_rad_s) : Status::ok;
     const Vec3<Scalar> gravity_accel = imu.has_linear_accel ? aided_accel(imu) : imu.accel_mps2;
     filter_status |= imu.has_mag ? filter_.update_marg(imu.gyro_rad_s, gravity_accel, imu.mag, dt_s)
                                  : filter_.update_imu(imu.gyro_rad_s, gravity_accel, dt_s);
     hook(Stage::filter);
     const VehicleState<Scalar> state{filter_.attitude(), imu.gyro_rad_s, position_z_m, velocity_z_mps};
-    StepResult<Scalar> r = run(state, setpoint, dt_s, true, hook, &imu.accel_mps2);
+    const Vec4<Scalar>* rotor_speed = nullptr;  // telemetry: only a fault estimator reads it
+    if constexpr (detail::has_fault_estimator<Controller>::value) {
+      if (telemetry != nullptr) {
+        if (all_finite(*telemetry) && (telemetry->array() >= Scalar(0)).all()) {
+          rotor_speed = telemetry;
+        } else {
+          filter_status |= Status::bad_state;
+        }
+      }
+    }
+    StepResult<Scalar> r = run(state, setpoint, dt_s, true, hook, &imu.accel_mps2, rotor_speed);
     r.status |= filter_status;
     return r;
   }
@@ -254,7 +279,8 @@ class AttitudeLoop {
   template <class StageHook>
   [[nodiscard]] StepResult<Scalar> run(const VehicleState<Scalar>& state, const Setpoint<Scalar>& setpoint,
                                        Scalar dt_s, bool track_clip, const StageHook& hook,
-                                       const Vec3<Scalar>* specific_force) noexcept {
+                                       const Vec3<Scalar>* specific_force,
+                                       const Vec4<Scalar>* rotor_speed = nullptr) noexcept {
     StepResult<Scalar> r;
     const LawOutput<Scalar> law = controller_.compute(state, setpoint);
     hook(Stage::law);
@@ -273,7 +299,8 @@ class AttitudeLoop {
       if (clipped) {
         controller_.interrupt_estimator();  // a clipped gyro is no angular-rate measurement
       } else if (specific_force != nullptr) {
-        estimator_status = controller_.observe(state.body_rate_rad_s, *specific_force, a.omega_sq, dt_s, a.status);
+        estimator_status =
+            controller_.observe(state.body_rate_rad_s, *specific_force, a.omega_sq, dt_s, a.status, rotor_speed);
       }
     }
     const Status adapt_status = controller_.adapt(law, a, dt_s) | estimator_status;

@@ -309,6 +309,13 @@ class FaultEstimator {
     return update_impl(gyro_rad_s, specific_force_mps2, applied_omega_sq, nullptr, dt_s, allocation_status);
   }
 
+  /// Either of the two: measured_speed null is update(), else update_measured() with it (one
+  /// call site for a caller whose telemetry comes and goes).
+  Status update(const Vec3<Scalar>& gyro_rad_s, const Vec3<Scalar>& specific_force_mps2, const Vec& applied_omega_sq,
+                const Vec* measured_speed, Scalar dt_s, Status allocation_status = Status::ok) noexcept {
+    return update_impl(gyro_rad_s, specific_force_mps2, applied_omega_sq, measured_speed, dt_s, allocation_status);
+  }
+
   /// The same with measured rotor speeds (ESC telemetry) of this instant [unit of rho].
   Status update_measured(const Vec3<Scalar>& gyro_rad_s, const Vec3<Scalar>& specific_force_mps2,
                          const Vec& applied_omega_sq, const Vec& measured_speed, Scalar dt_s,

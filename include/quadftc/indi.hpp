@@ -265,9 +265,10 @@ class IndiAttitude {
   /// as the three members below.
   template <bool B = kEstimator, std::enable_if_t<B, int> = 0>
   Status observe(const Vec3<Scalar>& gyro_rad_s, const Vec3<Scalar>& specific_force_mps2, const Vec4S& applied_omega_sq,
-                 Scalar dt_s, Status allocation_status = Status::ok) noexcept {
+                 Scalar dt_s, Status allocation_status = Status::ok, const Vec4S* measured_speed = nullptr) noexcept {
     if (refused_) return Status::bad_params;
-    const Status st = estimator_.update(gyro_rad_s, specific_force_mps2, applied_omega_sq, dt_s, allocation_status);
+    const Status st =
+        estimator_.update(gyro_rad_s, specific_force_mps2, applied_omega_sq, measured_speed, dt_s, allocation_status);
     if (estimator_.ready()) {
       const FaultReport<Scalar>& r = estimator_.report();
       theta_rho_ = r.theta.cwiseMax(Scalar(0)).cwiseMin(theta_max_);

@@ -55,7 +55,13 @@ void fly(Input& in, const Controller& controller) {
       imu.has_mag = (op & 0x80U) != 0U;
       imu.has_linear_accel = (op & 0x40U) != 0U;
       if (imu.has_linear_accel) imu.linear_accel_ned = in.vec3<Scalar>(Scalar(-160), Scalar(160));
-      r = loop.step(imu, sp, dt, in.scalar<Scalar>(Scalar(-20), Scalar(20)), in.scalar<Scalar>(Scalar(-5), Scalar(5)));
+      const Scalar pz = in.scalar<Scalar>(Scalar(-20), Scalar(20));
+      const Scalar vz = in.scalar<Scalar>(Scalar(-5), Scalar(5));
+      if ((op & 0x08U) != 0U) {  // ESC telemetry, in or out of the rotor range
+        r = loop.step_measured(imu, in.vec4<Scalar>(Scalar(-2000), Scalar(30000)), sp, dt, pz, vz);
+      } else {
+        r = loop.step(imu, sp, dt, pz, vz);
+      }
     }
     QUADFTC_FUZZ_CHECK(quadftc::fuzz::finite(r.omega_sq) && quadftc::fuzz::finite(r.speed));
     QUADFTC_FUZZ_CHECK(quadftc::fuzz::finite(r.pulse_width_us) && quadftc::fuzz::finite(r.wrench));

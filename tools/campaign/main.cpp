@@ -62,6 +62,7 @@ struct Case {
   bool second_rotor = false;   // exp2: rotor 2 at 0.9 as well
   bool series = false;         // write a time-series CSV
   bool aided = false;          // the filter gets the plant's acceleration (SimConfig::aided_attitude)
+  bool telemetry = false;      // the estimator gets the plant's rotor speeds (SimConfig::esc_telemetry)
 };
 
 // ===== Fault-report adapter: where the per-rotor estimates and detections come from =====
@@ -162,6 +163,7 @@ quadftc::sim::SimConfig<S> config_of(const Case& c) {
   auto cfg = quadftc::sim::default_config<S>(sc, c.seed);
   cfg.altitude_loop = c.altitude;
   cfg.aided_attitude = c.aided;
+  cfg.esc_telemetry = c.telemetry;
   cfg.mismatch.mass_scale = static_cast<S>(c.mm.mass_scale);
   cfg.mismatch.inertia_scale = c.mm.inertia_scale.cast<S>();
   cfg.mismatch.cg_offset_m = c.mm.cg_offset_m.cast<S>();
@@ -461,6 +463,9 @@ int run(int argc, char** argv) {
   bool aided = false;
   app.add_flag("--aided-attitude", aided,
                "give every run's filter the plant's true acceleration (an ideal velocity-aided attitude)");
+  bool telemetry = false;
+  app.add_flag("--esc-telemetry", telemetry,
+               "give every run's fault estimator the plant's rotor speeds (ideal ESC telemetry) instead of its motor model");
   CLI11_PARSE(app, argc, argv);
 
   std::error_code ec;
@@ -470,7 +475,10 @@ int run(int argc, char** argv) {
     return 1;
   }
   std::vector<Case> cases = make_grid(grid, controllers);
-  for (Case& c : cases) c.aided = aided;
+  for (Case& c : cases) {
+    c.aided = aided;
+    c.telemetry = telemetry;
+  }
   std::vector<Record> records(cases.size());
   std::atomic<std::size_t> next{0};
   std::atomic<std::size_t> done{0};
@@ -517,6 +525,7 @@ int run(int argc, char** argv) {
   j["recovery_band_deg"] = kRecoveryBand_deg;
   j["detection"] = kDetectionSource;
   j["aided_attitude"] = aided;
+  j["esc_telemetry"] = telemetry;
   j["controllers"] = controllers;
   j["runs"] = nlohmann::ordered_json::array();
   for (std::size_t i = 0; i < cases.size(); ++i) j["runs"].push_back(to_json(cases[i], records[i], i));

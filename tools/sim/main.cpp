@@ -78,6 +78,7 @@ struct Options {
   bool no_yaw_trade = false;     // AllocatorParams::trade_yaw_for_thrust = false
   bool no_feed_forward = false;  // SimConfig::reference_feed_forward = false
   bool aided_attitude = false;   // SimConfig::aided_attitude = true
+  bool esc_telemetry = false;    // SimConfig::esc_telemetry = true
   bool imu_given = false;
   bool preset_given = false;
   long log_every = 5;
@@ -143,6 +144,9 @@ int parse(int argc, char** argv, Options& o) {
                "setpoint schedule without its body rate and acceleration (docs/theory.md)");
   app.add_flag("--aided-attitude", o.aided_attitude,
                "give the filter the plant's true acceleration: an ideal velocity-aided attitude (docs/theory.md)");
+  app.add_flag("--esc-telemetry", o.esc_telemetry,
+               "give the fault estimator the plant's rotor speeds (ideal ESC telemetry) instead of its motor model "
+               "(docs/theory.md)");
   auto* preset = app.get_option("--preset");
   auto* imu = app.add_option("--imu", o.imu, "IMU model")->check(CLI::IsMember({"mpu9250", "uncalibrated", "ideal"}));
   app.add_option("--scalar", o.scalar, "floating-point type of the loop")->check(CLI::IsMember({"float", "double"}));
@@ -315,6 +319,7 @@ int run(const Options& o, const Resolved<S>& rv, Controller controller) {
   js["yaw_trade"] = cfg.trade_yaw_for_thrust;
   js["reference_feed_forward"] = cfg.reference_feed_forward;
   js["aided_attitude"] = cfg.aided_attitude;
+  js["esc_telemetry"] = cfg.esc_telemetry;
   js["fault_rotor"] = o.fault_rotor;
   js["fault_factor"] = o.fault_rotor > 0 ? num(o.fault_factor) : nlohmann::ordered_json();
   js["motor_time_constant_s"] = o.motor_tau_s > 0.0 ? num(o.motor_tau_s) : nlohmann::ordered_json();
@@ -406,6 +411,7 @@ int run_switching(const Options& o, const std::string& vehicle, const quadftc::s
   if (o.no_mag || (file && !file->use_mag)) return refuse("the 6-axis filter");
   if (o.no_yaw_trade) return refuse("--no-yaw-trade");
   if (o.aided_attitude) return refuse("--aided-attitude");
+  if (o.esc_telemetry) return refuse("--esc-telemetry");
   if (o.sigma_rho >= 0.0 || o.sigma_kappa >= 0.0) return refuse("adaptation gains (its laws do not adapt)");
   const S t_af = std::isfinite(sc.fault_time_s) ? sc.fault_time_s : sc.duration_s;
   const bool x450 = vehicle == "rflysim-x450";
@@ -590,6 +596,7 @@ int dispatch(const Options& o) {
   if (o.no_yaw_trade) rv.cfg.trade_yaw_for_thrust = false;
   if (o.no_feed_forward) rv.cfg.reference_feed_forward = false;
   if (o.aided_attitude) rv.cfg.aided_attitude = true;
+  if (o.esc_telemetry) rv.cfg.esc_telemetry = true;
   rv.settings.paper_preset = rv.preset == "paper";
   rv.settings.altitude = rv.altitude;
   if (o.sigma_rho >= 0.0) rv.settings.sigma_rho = o.sigma_rho;

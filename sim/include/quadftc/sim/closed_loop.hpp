@@ -57,6 +57,9 @@ struct SimConfig {
   /// Give the filter the plant's true acceleration (ImuSample::linear_accel_ned): an ideal
   /// velocity-aided attitude, as if from a perfect GNSS or vision velocity (docs/theory.md §12).
   bool aided_attitude = false;
+  /// Give the loop the plant's rotor speeds of each sample instant (AttitudeLoop::step_measured):
+  /// ideal ESC telemetry, which a fault estimator then uses instead of its motor model.
+  bool esc_telemetry = false;
   std::uint64_t seed = 1u;
   Scalar control_dt_s = Scalar(1e-3);  ///< 1 ms: the paper's control period
   int substeps = 4;                    ///< plant RK4 steps per control period
@@ -216,7 +219,10 @@ class ClosedLoop {
     }
     if (!config_.scenario.setpoint.empty()) setpoint_ = config_.scenario.setpoint.at(t, config_.reference_feed_forward);
     // Altitude mode is fed the true p_z, v_z: the library has no altitude estimator.
-    const StepResult<Scalar> out = loop_.step(sample, setpoint_, dt, x.position_m.z(), x.velocity_mps.z());
+    const StepResult<Scalar> out =
+        config_.esc_telemetry
+            ? loop_.step_measured(sample, plant_.rotors().speed(), setpoint_, dt, x.position_m.z(), x.velocity_mps.z())
+            : loop_.step(sample, setpoint_, dt, x.position_m.z(), x.velocity_mps.z());
     Vec4<Scalar> applied = out.omega_sq;
     command_hook(applied, static_cast<const Plant<Scalar, 4>&>(plant_), t);
     Status status = out.status | plant_.command(applied);

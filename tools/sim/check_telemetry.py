@@ -1,0 +1,36 @@
+#!/usr/bin/env python3
+"""Rotor 1 at alpha = beta = 0.8 from 5 s, plant motors at 50 ms (the estimator's model: 12.5 /
+25 ms), altitude hold, with --esc-telemetry (docs/theory.md section 11.9). Given the rotor
+speeds, the fault estimator must report rotor 1 alone: theta within 0.03 of 0.2 at the end,
+detected after the fault, no healthy rotor ever detected. The run without telemetry is
+printed beside it, not judged (FaultClosedLoop.RotorSpeedTelemetryRemovesTheMotorLagError
+checks that the lag error is there). Usage: check_telemetry.py TELEMETRY_DIR MODEL_DIR"""
+import json
+import sys
+
+tel, model = (json.load(open(d + "/metrics.json")) for d in sys.argv[1:3])
+bad = []
+if tel.get("esc_telemetry") is not True or model.get("esc_telemetry") is not False:
+    bad.append("esc_telemetry flags %r / %r, expected true / false" % (tel.get("esc_telemetry"),
+                                                                    model.get("esc_telemetry")))
+for name, m in (("telemetry", tel), ("motor model", model)):
+    f = m["fault_report"]
+    print("check_telemetry: %s: theta %s, detect times %s" % (
+        name, ", ".join("%.3f" % t for t in f["theta"]),
+        ", ".join("-" if t is None else "%.3f" % t for t in f["detect_time_s"])))
+f = tel["fault_report"]
+fault_time = tel["fault_time_s"]
+if abs(f["theta"][0] - 0.2) > 0.03:
+    bad.append("rotor 1 theta %.3f, expected 0.2 +- 0.03" % f["theta"][0])
+if f["detect_time_s"][0] is None or f["detect_time_s"][0] < fault_time:
+    bad.append("rotor 1 detection time %r, expected after the fault at %.1f s" % (f["detect_time_s"][0], fault_time))
+for s in range(1, 4):
+    if f["detect_time_s"][s] is not None:
+        bad.append("healthy rotor %d detected at %.3f s" % (s + 1, f["detect_time_s"][s]))
+    if f["theta"][s] > 0.03:
+        bad.append("healthy rotor %d theta %.3f > 0.03" % (s + 1, f["theta"][s]))
+if tel.get("diverged") or tel.get("crashed"):
+    bad.append("the telemetry run diverged or crashed")
+for b in bad:
+    print("check_telemetry: " + b)
+sys.exit(1 if bad else 0)
