@@ -88,6 +88,17 @@ def targets(runs, law):
         out.append(("step, alpha = beta: every healthy rotor <= 0.03 all run", "%d / %d (median max %s)" % (
             sum(1 for r in st if r["max_est_healthy"] is not None and r["max_est_healthy"] <= 0.03), len(st),
             fmt(med(r["max_est_healthy"] for r in st), 3))))
+    un = [r for r in runs if r["controller"] == law and r["scenario"] == "single-rotor" and r["shape"] == "step" and
+          r["split"] in ("thrust", "drag")]
+    if un and "est_error_thrust_0p5s" in un[0]:
+        out.append(("step, alpha != beta: thrust part within 0.03 at onset + 0.5 s", "%d / %d" % (
+            sum(1 for r in un if r["est_error_thrust_0p5s"] is not None and r["est_error_thrust_0p5s"] <= 0.03),
+            len(un))))
+        out.append(("step, alpha != beta: drag part within 0.05 or low confidence at onset + 0.5 s", "%d / %d" % (
+            sum(1 for r in un if (r["est_error_drag_0p5s"] is not None and r["est_error_drag_0p5s"] <= 0.05) or
+                r["drag_low_confidence_0p5s"]), len(un))))
+        out.append(("step, alpha != beta: every healthy rotor <= 0.03 all run", "%d / %d" % (
+            sum(1 for r in un if r["max_est_healthy"] is not None and r["max_est_healthy"] <= 0.03), len(un))))
     mm = [r for r in runs if r["controller"] == law and r["scenario"] == "mismatch" and r["rotor"] == 0]
     if mm:
         out.append(("no fault, mismatch: estimates <= 0.03 and no detection", "%d / %d (worst %s, %s)" % (

@@ -11,8 +11,9 @@ import sys
 
 REQUIRED = ["scenario", "controller", "mode", "rotor", "alpha", "beta", "shape", "mismatch", "seed", "finite",
             "recovered", "peak_tilt_deg", "rms_tilt_deg", "recovery_time_s", "altitude_loss_m",
-            "est_error_faulted", "max_est_healthy", "detect_time_s", "false_detections"]
-ESTIMATING = {"adaptive", "adaptive-gradient", "indi-adaptive", "indi-estimator"}  # rows with estimates (controller_registry.hpp)
+            "est_error_faulted", "est_error_thrust_0p5s", "est_error_drag_0p5s", "drag_low_confidence_0p5s",
+            "max_est_healthy", "detect_time_s", "false_detections"]
+ESTIMATING = {"adaptive", "adaptive-gradient", "indi-adaptive", "indi-estimator", "adaptive-independent"}  # rows with estimates (controller_registry.hpp)
 
 
 def fail(msg):
@@ -56,6 +57,14 @@ def main():
             fail("%s: max_est_healthy must be given exactly for the estimating laws" % name)
         if est and r["rotor"] >= 1 and r["finite"] and r["est_error_faulted"] is None:
             fail("%s: faulted run without est_error_faulted" % name)
+        parts = (r["est_error_thrust_0p5s"], r["est_error_drag_0p5s"])
+        both = r.get("est_error_faulted_0p5s")
+        if (both is None) != (None in parts):
+            fail("%s: the 0.5 s estimate errors must be given together" % name)
+        if both is not None and abs(max(parts) - both) > 1e-9 * max(1.0, both):
+            fail("%s: est_error_faulted_0p5s %r is not the larger of its thrust and drag parts %r" % (name, both, parts))
+        if r["drag_low_confidence_0p5s"] not in (True, False) or (r["drag_low_confidence_0p5s"] and r["rotor"] == 0):
+            fail("%s: drag_low_confidence_0p5s must be a flag, false without a fault" % name)
         if r["rotor"] == 0 and r["detect_time_s"] is not None:
             fail("%s: detection time without a fault" % name)
         if not isinstance(r["false_detections"], int) or r["false_detections"] < 0:

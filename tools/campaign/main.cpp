@@ -80,6 +80,7 @@ struct EstimateView {
   std::array<double, 4> thrust_loss{};  // 1 - alpha_hat
   std::array<double, 4> drag_loss{};    // 1 - beta_hat
   std::uint8_t detected = 0u;
+  std::uint8_t low_confidence = 0u;  // FaultReport::low_confidence (estimators only)
 };
 class EstimateAdapter {
  public:
@@ -92,6 +93,7 @@ class EstimateAdapter {
         v.drag_loss[static_cast<std::size_t>(s)] = static_cast<double>(r.fault.theta_drag(s));
       }
       v.detected = r.fault.detected;
+      v.low_confidence = r.fault.low_confidence;
       return v;
     } else {
       for (int s = 0; s < 4; ++s) {
@@ -121,6 +123,9 @@ struct Record {
   double altitude_loss_m = kNaN;
   double est_error_faulted = kNaN;         // at the end of the run
   double est_error_faulted_0p5s = kNaN;    // 0.5 s after onset
+  double est_error_thrust_0p5s = kNaN;     // the same, thrust parts alone
+  double est_error_drag_0p5s = kNaN;       // the same, drag parts alone
+  bool drag_low_confidence_0p5s = false;   // then, every faulted rotor's drag part reported low confidence
   double max_est_healthy = kNaN;           // largest estimate on a never-faulted rotor, whole run
   double detect_time_s = kNaN;             // onset -> the faulted rotor flagged
   int false_detections = 0;                // rising flags on never-faulted rotors, or before onset
@@ -201,13 +206,15 @@ Record fly(const Case& c, const Law& law, bool estimates, const std::string& ser
     const quadftc::sim::StepRecord<S> r = loop.step();
     const double t = static_cast<double>(r.t_s);
     const EstimateView v = adapter.update<Law>(r);
-    const auto err_faulted = [&]() {
+    // Largest error over the faulted rotors: thrust parts (part 0), drag parts (1) or both (2).
+    const auto err_faulted = [&](int part = 2) {
       double e = 0.0;
       for (int s = 0; s < 4; ++s) {
         const auto u = static_cast<std::size_t>(s);
         if (!faulted[u]) continue;
-        e = std::max({e, std::abs(v.thrust_loss[u] - (1.0 - static_cast<double>(r.alpha(s)))),
-                      std::abs(v.drag_loss[u] - (1.0 - static_cast<double>(r.beta(s))))});
+        const double thrust = std::abs(v.thrust_loss[u] - (1.0 - static_cast<double>(r.alpha(s))));
+        const double drag = std::abs(v.drag_loss[u] - (1.0 - static_cast<double>(r.beta(s))));
+        e = std::max(e, part == 0 ? thrust : part == 1 ? drag : std::max(thrust, drag));
       }
       return e;
     };
@@ -224,7 +231,18 @@ Record fly(const Case& c, const Law& law, bool estimates, const std::string& ser
       }
     }
     prev = v.detected;
-    if (std::isnan(rec.est_error_faulted_0p5s) && t >= onset + 0.5) rec.est_error_faulted_0p5s = err_faulted();
+    if (std::isnan(rec.est_error_faulted_0p5s) && t >= onset + 0.5) {
+      rec.est_error_faulted_0p5s = err_faulted();
+      rec.est_error_thrust_0p5s = err_faulted(0);
+      rec.est_error_drag_0p5s = err_faulted(1);
+      int faulted_count = 0, low_count = 0;
+      for (int s = 0; s < 4; ++s) {
+        if (!faulted[static_cast<std::size_t>(s)]) continue;
+        ++faulted_count;
+        if ((v.low_confidence & (1u << s)) != 0u) ++low_count;
+      }
+      rec.drag_low_confidence_0p5s = faulted_count > 0 && low_count == faulted_count;
+    }
     // End of the run: the last step, or the step the run diverged at (the loop stops there).
     if (i + 1 == steps || loop.metrics().diverged()) rec.est_error_faulted = err_faulted();
     if (csv != nullptr && i % 10 == 0) {
@@ -251,9 +269,12 @@ Record fly(const Case& c, const Law& law, bool estimates, const std::string& ser
   rec.max_yaw_drift_deg = static_cast<double>(m.max_abs_yaw_drift_deg());
   if (estimates) {
     rec.max_est_healthy = max_healthy;
-    if (std::isnan(onset)) rec.est_error_faulted = rec.est_error_faulted_0p5s = kNaN;
+    if (std::isnan(onset)) {
+      rec.est_error_faulted = rec.est_error_faulted_0p5s = rec.est_error_thrust_0p5s = rec.est_error_drag_0p5s = kNaN;
+    }
   } else {
     rec.est_error_faulted = rec.est_error_faulted_0p5s = rec.detect_time_s = kNaN;
+    rec.est_error_thrust_0p5s = rec.est_error_drag_0p5s = kNaN;
   }
   return rec;
 }
@@ -431,6 +452,9 @@ nlohmann::ordered_json to_json(const Case& c, const Record& r, std::size_t index
   j["altitude_loss_m"] = num(r.altitude_loss_m);
   j["est_error_faulted"] = num(r.est_error_faulted);
   j["est_error_faulted_0p5s"] = num(r.est_error_faulted_0p5s);
+  j["est_error_thrust_0p5s"] = num(r.est_error_thrust_0p5s);
+  j["est_error_drag_0p5s"] = num(r.est_error_drag_0p5s);
+  j["drag_low_confidence_0p5s"] = r.drag_low_confidence_0p5s;
   j["max_est_healthy"] = num(r.max_est_healthy);
   j["detect_time_s"] = num(r.detect_time_s);
   j["false_detections"] = r.false_detections;

@@ -10,7 +10,8 @@
 // "adaptive" is quadftc::AdaptiveFtc with the composite law (AdaptationMethod::composite: the
 // gradient of eqs. (28)-(34) plus the fault estimator's prediction error, docs/theory.md §9);
 // "adaptive-gradient" is the paper's tracking-error gradient law alone (PaperAdaptiveFtc's method).
-// Both carry the fault estimator, so both report a FaultReport.
+// Both carry the fault estimator, so both report a FaultReport. "adaptive-independent" is the
+// composite law with the estimator's independent model (alpha and beta separately, docs/theory.md §11.4).
 
 #include <array>
 #include <cstddef>
@@ -43,17 +44,22 @@ struct ControllerRow {
 
 namespace detail {
 template <typename S>
-AnyController<S> make_adaptive_with(const ControllerSettings& s, AdaptationMethod method) {
+AnyController<S> make_adaptive_with(const ControllerSettings& s, AdaptationMethod method,
+                                    FaultModel model = FaultModel::coupled) {
   AdaptationGains<S> a = s.paper_preset ? presets::paper_adaptation<S>() : presets::tuned_adaptation<S>();
   for (std::size_t r = 0; r < 4; ++r) {
     if (s.sigma_rho >= 0.0) a.sigma_rho[r] = static_cast<S>(s.sigma_rho);
     if (s.sigma_kappa >= 0.0) a.sigma_kappa[r] = static_cast<S>(s.sigma_kappa);
   }
-  return sim::make_adaptive<S>(s.paper_preset, s.altitude, a, method);
+  return sim::make_adaptive<S>(s.paper_preset, s.altitude, a, method, model);
 }
 template <typename S>
 AnyController<S> make_composite_adaptive(const ControllerSettings& s) {
   return make_adaptive_with<S>(s, AdaptationMethod::composite);
+}
+template <typename S>
+AnyController<S> make_independent_adaptive(const ControllerSettings& s) {
+  return make_adaptive_with<S>(s, AdaptationMethod::composite, FaultModel::independent);
 }
 template <typename S>
 AnyController<S> make_gradient_adaptive(const ControllerSettings& s) {
@@ -83,8 +89,8 @@ AnyController<S> make_indi_estimator(const ControllerSettings& s) {
 
 /// The table (order: the campaign's default order).
 template <typename S>
-[[nodiscard]] inline const std::array<ControllerRow<S>, 7>& controller_table() {
-  static const std::array<ControllerRow<S>, 7> table{{
+[[nodiscard]] inline const std::array<ControllerRow<S>, 8>& controller_table() {
+  static const std::array<ControllerRow<S>, 8> table{{
       {"adaptive", "adaptive FTC, composite law (eqs. 28-34 plus the fault estimator's prediction error)", true,
        &detail::make_composite_adaptive<S>},
       {"adaptive-gradient", "adaptive FTC, the paper's tracking-error gradient law (eqs. 28-34)", true,
@@ -96,6 +102,9 @@ template <typename S>
        &detail::make_indi_adaptive<S>},
       {"indi-estimator", "adaptive INDI, G from the fault estimator's report (fault_estimator.hpp)", true,
        &detail::make_indi_estimator<S>},
+      {"adaptive-independent",
+       "adaptive FTC, composite law, estimator with thrust and drag separately (FaultModel::independent)", true,
+       &detail::make_independent_adaptive<S>},
   }};
   return table;
 }

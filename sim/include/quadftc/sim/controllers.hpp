@@ -39,10 +39,12 @@ template <typename Scalar>
 template <typename Scalar>
 [[nodiscard]] inline AdaptiveFtc<Scalar> make_adaptive(bool paper, bool altitude,
                                                        const AdaptationGains<Scalar>& adaptation,
-                                                       AdaptationMethod method = AdaptationMethod::gradient) noexcept {
+                                                       AdaptationMethod method = AdaptationMethod::gradient,
+                                                       FaultModel model = FaultModel::coupled) noexcept {
   const VehicleParams<Scalar> v = presets::paper_testbed<Scalar>();
   AdaptiveOptions<Scalar> options{};
   options.method = method;
+  options.estimator.model = model;
   return AdaptiveFtc<Scalar>(v, paper ? presets::paper_gains<Scalar>() : presets::tuned_gains<Scalar>(), adaptation,
                              plus_mixer<Scalar>(v), law_options<Scalar>(altitude), options);
 }
