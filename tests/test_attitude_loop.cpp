@@ -11,6 +11,7 @@
 #include <limits>
 
 #include "quadftc/adaptive_ftc.hpp"
+#include "quadftc/indi.hpp"
 #include "quadftc/mixer.hpp"
 #include "quadftc/pid.hpp"
 #include "quadftc/presets.hpp"
@@ -303,17 +304,17 @@ TYPED_TEST(AttitudeLoopTest, LinearAccelerationAidKeepsTheFilterLevel) {
   EXPECT_LT(tilt_deg(aided.filter().attitude()), S(0.01));
 }
 
-// Rotor speeds measured with the sample (AttitudeLoop::step_measured, ESC telemetry) reach the
-// composite law's fault estimator in place of its motor model: after 0.5 s of constant
-// telemetry its filtered squared speeds are the telemetry's squares, not the commands'.
-// Unusable telemetry (NaN, negative) is flagged bad_state and the model is used: the
-// estimator keeps running (its clock advances) and its speeds follow the commands again.
-TYPED_TEST(AttitudeLoopTest, RotorSpeedTelemetryFeedsTheFaultEstimator) {
-  using S = TypeParam;
+// Rotor speeds measured with the sample (AttitudeLoop::step_measured, ESC telemetry) reach a
+// law's fault estimator in place of its motor model: after 0.5 s of constant telemetry its
+// filtered squared speeds are the telemetry's squares, not the commands'. Unusable telemetry
+// (NaN, negative) is flagged bad_state and the model is used: the estimator keeps running
+// (its clock advances) and its speeds follow the commands again. Both laws that carry the
+// estimator (AdaptiveFtc, IndiAttitude with Estimation::fault_estimator); a law without one
+// ignores the speeds, bad or not.
+template <typename S, typename Loop>
+void check_telemetry_reaches_the_estimator(Loop& loop) {
   const Setpoint<S> sp{Quat<S>::Identity(), S(0)};
-  const Vec3<S> level(S(0), S(0), -this->tb.vehicle.gravity_mps2);
-  auto loop = this->tb.loop(this->tb.adaptive());
-  ImuSample<S> imu{Vec3<S>::Zero(), level, Vec3<S>::Zero(), false};
+  const ImuSample<S> imu{Vec3<S>::Zero(), Vec3<S>(S(0), S(0), -S(9.81)), Vec3<S>::Zero(), false};
   const Vec4<S> speed(S(9000), S(10000), S(11000), S(12000));
   StepResult<S> r;
   for (int i = 0; i < 500; ++i) {
@@ -338,6 +339,21 @@ TYPED_TEST(AttitudeLoopTest, RotorSpeedTelemetryFeedsTheFaultEstimator) {
       EXPECT_NEAR(est.filtered_omega_sq()(s), r.omega_sq(s), S(0.02) * r.omega_sq(s)) << s;
     }
   }
+}
+
+TYPED_TEST(AttitudeLoopTest, RotorSpeedTelemetryFeedsTheFaultEstimator) {
+  using S = TypeParam;
+  auto adaptive = this->tb.loop(this->tb.adaptive());
+  check_telemetry_reaches_the_estimator<S>(adaptive);
+  auto indi = this->tb.loop(quadftc::IndiAttitude<S, quadftc::Estimation::fault_estimator>(
+      this->tb.vehicle, quadftc::presets::tuned_indi<S>(), this->tb.M));
+  check_telemetry_reaches_the_estimator<S>(indi);
+  auto nominal = this->tb.loop(this->tb.nominal());
+  const ImuSample<S> imu{Vec3<S>::Zero(), Vec3<S>(S(0), S(0), -S(9.81)), Vec3<S>::Zero(), false};
+  const Vec4<S> nan = Vec4<S>::Constant(std::numeric_limits<S>::quiet_NaN());
+  const StepResult<S> r = nominal.step_measured(imu, nan, Setpoint<S>{Quat<S>::Identity(), S(0)}, S(1e-3));
+  EXPECT_FALSE(quadftc::has(r.status, Status::bad_state));
+  EXPECT_TRUE(quadftc::all_finite(r.omega_sq));
 }
 
 TYPED_TEST(AttitudeLoopTest, ClippedGyroIsFlaggedAndItsMissedRotationAddedBack) {
