@@ -316,14 +316,20 @@ void check_telemetry_reaches_the_estimator(Loop& loop) {
   const Setpoint<S> sp{Quat<S>::Identity(), S(0)};
   const ImuSample<S> imu{Vec3<S>::Zero(), Vec3<S>(S(0), S(0), -S(9.81)), Vec3<S>::Zero(), false};
   const Vec4<S> speed(S(9000), S(10000), S(11000), S(12000));
-  StepResult<S> r;
-  for (int i = 0; i < 500; ++i) {
+  // The estimator's filters start from the measured speeds (docs/theory.md §11.10: no deficit
+  // known yet); held for 50 blend time constants, the report's speed ratio is measured over
+  // commanded squared speed.
+  StepResult<S> r = loop.step_measured(imu, speed, sp, S(1e-3));
+  const auto& est = loop.controller().estimator();
+  for (int s = 0; s < 4; ++s) {
+    EXPECT_NEAR(est.filtered_omega_sq()(s), speed(s) * speed(s), S(1e-5) * speed(s) * speed(s)) << s;
+  }
+  for (int i = 0; i < 2500; ++i) {
     r = loop.step_measured(imu, speed, sp, S(1e-3));
     ASSERT_FALSE(quadftc::has(r.status, Status::bad_state)) << i;
   }
-  const auto& est = loop.controller().estimator();
   for (int s = 0; s < 4; ++s) {
-    EXPECT_NEAR(est.filtered_omega_sq()(s), speed(s) * speed(s), S(1e-3) * speed(s) * speed(s)) << s;
+    EXPECT_NEAR(est.report().speed_ratio(s), speed(s) * speed(s) / r.omega_sq(s), S(0.01)) << s;
   }
   for (const S bad : {std::numeric_limits<S>::quiet_NaN(), S(-1)}) {
     Vec4<S> broken = speed;
@@ -354,6 +360,52 @@ TYPED_TEST(AttitudeLoopTest, RotorSpeedTelemetryFeedsTheFaultEstimator) {
   const StepResult<S> r = nominal.step_measured(imu, nan, Setpoint<S>{Quat<S>::Identity(), S(0)}, S(1e-3));
   EXPECT_FALSE(quadftc::has(r.status, Status::bad_state));
   EXPECT_TRUE(quadftc::all_finite(r.omega_sq));
+}
+
+// INDI's increment is taken relative to the rotors' present speeds (docs/theory.md §9). With
+// telemetry its actuator filter sees the blend of §11.10: the measured speeds at once (the
+// filter starts from them), the rotor model, which follows the command only, in the long run.
+TYPED_TEST(AttitudeLoopTest, RotorSpeedTelemetryIsTheIndiActuatorState) {
+  using S = TypeParam;
+  const quadftc::IndiGains<S> gains = quadftc::presets::tuned_indi<S>();
+  const Setpoint<S> sp{Quat<S>::Identity(), S(0)};
+  const ImuSample<S> imu{Vec3<S>::Zero(), Vec3<S>(S(0), S(0), -S(9.81)), Vec3<S>::Zero(), false};
+  const S dt = S(1e-3);
+  const S g = S(1) - std::exp(-dt / gains.motor_time_constant_s);
+  const Vec4<S> speed(S(9000), S(10000), S(11000), S(12000));
+  const Vec4<S> speed_sq = speed.cwiseAbs2();
+  auto measured = this->tb.loop(quadftc::IndiAttitude<S>(this->tb.vehicle, gains, this->tb.M));
+  auto modelled = this->tb.loop(quadftc::IndiAttitude<S>(this->tb.vehicle, gains, this->tb.M));
+  const Vec4<S> hover = modelled.controller().actuator_omega_sq().cwiseSqrt();
+  StepResult<S> r = measured.step_measured(imu, speed, sp, dt);
+  EXPECT_FALSE(quadftc::has(r.status, Status::bad_state));
+  (void)modelled.step(imu, sp, dt);
+  for (int s = 0; s < 4; ++s) {
+    EXPECT_NEAR(measured.controller().actuator_filter().value(s), speed_sq(s), S(1e-5) * speed_sq(s)) << s;
+    EXPECT_NEAR(modelled.controller().actuator_filter().value(s), hover(s) * hover(s), S(1e-5) * speed_sq(s)) << s;
+    // The rotor model follows the applied command from hover, telemetry or not.
+    const S want = hover(s) + g * (std::sqrt(r.omega_sq(s)) - hover(s));
+    EXPECT_NEAR(measured.controller().actuator_omega_sq()(s), want * want, S(1e-4) * want * want) << s;
+  }
+  // The measured state moves the torque the law asks for.
+  for (int i = 0; i < 10; ++i) {
+    r = measured.step_measured(imu, speed, sp, dt);
+    (void)modelled.step(imu, sp, dt);
+  }
+  EXPECT_GT((r.wrench - modelled.step(imu, sp, dt).wrench).template tail<3>().norm(), S(1e-3));
+  // Held for 40 blend time constants, the measured speeds (here never what the rotors were
+  // commanded) fade from the filter: it holds the model's squared speeds.
+  for (int i = 0; i < 2000; ++i) r = measured.step_measured(imu, speed, sp, dt);
+  const Vec4<S> model_w = measured.controller().actuator_omega_sq();
+  const Vec4<S> filtered = measured.controller().actuator_filter().value;
+  EXPECT_LT((filtered - model_w).norm(), S(0.02) * (speed_sq - model_w).norm());
+  // A broken sample: bad_state, everything finite.
+  Vec4<S> broken = speed;
+  broken(1) = std::numeric_limits<S>::quiet_NaN();
+  r = measured.step_measured(imu, broken, sp, dt);
+  EXPECT_TRUE(quadftc::has(r.status, Status::bad_state));
+  EXPECT_TRUE(quadftc::all_finite(r.omega_sq));
+  EXPECT_TRUE(quadftc::all_finite(measured.controller().actuator_filter().value));
 }
 
 TYPED_TEST(AttitudeLoopTest, ClippedGyroIsFlaggedAndItsMissedRotationAddedBack) {

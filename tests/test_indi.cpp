@@ -46,7 +46,7 @@ class IndiTest : public ::testing::Test {
   // with zeta 0.7, 20 ms rotor model, rpm.
   IndiGains<S> hand_gains(S rotor_inertia = S(0)) const {
     return IndiGains<S>{{S(10), S(8), S(4)},    {S(0.5), S(1), S(0.7)}, S(25), S(0.7), S(0.02), rotor_inertia,
-                        S(0.10471975511965976)};
+                        S(0.10471975511965976), S(0.05)};
   }
   // q = (cos 0.05, sin 0.05, 0, 0): roll 0.1 rad.
   Quat<S> tilted() const { return Quat<S>(std::cos(S(0.05)), std::sin(S(0.05)), S(0), S(0)); }
@@ -381,6 +381,8 @@ TYPED_TEST(IndiTest, EveryInvalidFieldIsNamedAndRefused) {
       {[](IndiGains<S>& g, S) { g.motor_time_constant_s = S(0); }, IndiGainsField::motor_time_constant_s},
       {[](IndiGains<S>& g, S) { g.rotor_inertia_kgm2 = S(-1e-6); }, IndiGainsField::rotor_inertia_kgm2},
       {[](IndiGains<S>& g, S n) { g.speed_unit_rad_s = n; }, IndiGainsField::speed_unit_rad_s},
+      {[](IndiGains<S>& g, S) { g.speed_deficit_time_s = S(0); }, IndiGainsField::speed_deficit_time_s},
+      {[](IndiGains<S>& g, S n) { g.speed_deficit_time_s = n; }, IndiGainsField::speed_deficit_time_s},
   };
   const VehicleState<S> x{this->tilted(), Vec3<S>(S(0.1), S(0), S(0)), S(0), S(0)};
   for (const GainCase& gc : gain_cases) {

@@ -65,6 +65,16 @@ template <class C, class = void>
 struct has_fault_estimator : std::false_type {};
 template <class C>
 struct has_fault_estimator<C, std::void_t<decltype(std::declval<const C&>().fault_report())>> : std::true_type {};
+/// True when the controller takes a measured actuator state: set_measured_omega_sq(omega_sq)
+/// (IndiAttitude, whose increment is relative to the rotors' present speeds).
+template <class C, typename S, class = void>
+struct has_measured_actuator : std::false_type {};
+template <class C, typename S>
+struct has_measured_actuator<
+    C, S, std::void_t<decltype(std::declval<C&>().set_measured_omega_sq(std::declval<const Vec4<S>&>()))>>
+    : std::true_type {};
+template <class C, typename S>
+inline constexpr bool reads_rotor_speed_v = has_fault_estimator<C>::value || has_measured_actuator<C, S>::value;
 }  // namespace detail
 
 /// What one step produced. Every field is finite.
@@ -141,9 +151,10 @@ class AttitudeLoop {
 
   /// step() with the rotor speeds measured at this sample [unit of rho] (ESC telemetry, e.g.
   /// bidirectional DShot eRPM). A controller's fault estimator then takes them instead of its
-  /// motor model (FaultEstimator::update_measured; docs/theory.md §11.9); a controller
-  /// without one ignores them. A non-finite or negative speed: this sample uses the model,
-  /// bad_state is raised.
+  /// motor model (FaultEstimator::update_measured; docs/theory.md §11.9), and an INDI law
+  /// takes them as its actuator state (IndiAttitude::set_measured_omega_sq; docs/theory.md §9);
+  /// a controller with neither ignores them. A non-finite or negative speed: this sample uses
+  /// the models, bad_state is raised.
   template <class StageHook = NoStageHook>
   [[nodiscard]] StepResult<Scalar> step_measured(const ImuSample<Scalar>& imu, const Vec4<Scalar>& rotor_speed,
                                                  const Setpoint<Scalar>& setpoint, Scalar dt_s,
@@ -232,14 +243,21 @@ class AttitudeLoop {
                                  : filter_.update_imu(imu.gyro_rad_s, gravity_accel, dt_s);
     hook(Stage::filter);
     const VehicleState<Scalar> state{filter_.attitude(), imu.gyro_rad_s, position_z_m, velocity_z_mps};
-    const Vec4<Scalar>* rotor_speed = nullptr;  // telemetry: only a fault estimator reads it
-    if constexpr (detail::has_fault_estimator<Controller>::value) {
+    const Vec4<Scalar>* rotor_speed = nullptr;  // telemetry: for a fault estimator or INDI's actuator state
+    if constexpr (detail::reads_rotor_speed_v<Controller, Scalar>) {
       if (telemetry != nullptr) {
         if (all_finite(*telemetry) && (telemetry->array() >= Scalar(0)).all()) {
           rotor_speed = telemetry;
         } else {
           filter_status |= Status::bad_state;
         }
+      }
+    }
+    if constexpr (detail::has_measured_actuator<Controller, Scalar>::value) {
+      // The speeds the rotors have now replace the law's rotor model before its increment
+      // (docs/theory.md §9, assumption 2); a speed beyond the model's range keeps the model.
+      if (rotor_speed != nullptr && controller_.set_measured_omega_sq(rotor_speed->cwiseAbs2()) != Status::ok) {
+        filter_status |= Status::bad_state;
       }
     }
     StepResult<Scalar> r = run(state, setpoint, dt_s, true, hook, &imu.accel_mps2, rotor_speed);

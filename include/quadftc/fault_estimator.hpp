@@ -32,6 +32,7 @@
 #include <type_traits>
 
 #include "quadftc/detail/compiler.hpp"
+#include "quadftc/detail/speed_blend.hpp"
 #include "quadftc/mixer.hpp"
 #include "quadftc/params.hpp"
 #include "quadftc/status.hpp"
@@ -80,6 +81,7 @@ enum class FaultEstimatorField : std::uint32_t {
   unequal_threshold = 1u << 27,
   noise_adapt_time_s = 1u << 28,
   noise_max_scale = 1u << 29,
+  speed_deficit_time_s = 1u << 30,
 };
 namespace detail {
 template <>
@@ -129,6 +131,11 @@ struct FaultEstimatorParams {
   /// variance it may reach, as a multiple of the nominal one (never below nominal).
   Scalar noise_adapt_time_s = Scalar(0.5);
   Scalar noise_max_scale = Scalar(100);
+  /// With measured speeds: time constant [s] of the complementary split (docs/theory.md
+  /// §11.10). The regressor takes the measured speeds above 1 / (2 pi T) and the motor
+  /// model's below it, so a motor that no longer reaches its command (an ESC or motor speed
+  /// loss) stays a loss of the command's effectiveness while the model's lag errors do not.
+  Scalar speed_deficit_time_s = Scalar(0.05);
 
   /// The fields outside their range (docs/design.md §10; the estimator refuses then):
   /// - model: coupled or independent.
@@ -148,6 +155,7 @@ struct FaultEstimatorParams {
   ///   releasable fault.
   /// - min_confidence in [0, 1], loss_theta_fraction in (0, 1], loss_speed_fraction in [0, 1).
   /// - unequal_threshold finite and > 0 (theta_max or more: the isolation never runs).
+  /// - speed_deficit_time_s finite and > 0.
   /// - noise_adapt_time_s finite and >= 0; noise_max_scale finite and >= 1.
   [[nodiscard]] constexpr FaultEstimatorField validate() const noexcept {
     using detail::flag_unless;
@@ -191,6 +199,7 @@ struct FaultEstimatorParams {
     e |= flag_unless(is_positive(unequal_threshold), F::unequal_threshold);
     e |= flag_unless(is_non_negative(noise_adapt_time_s), F::noise_adapt_time_s);
     e |= flag_unless(is_positive(noise_max_scale) && noise_max_scale >= Scalar(1), F::noise_max_scale);
+    e |= flag_unless(is_positive(speed_deficit_time_s), F::speed_deficit_time_s);
     return e;
   }
 };
@@ -230,6 +239,7 @@ struct FaultEstimatorParams {
     case F::unequal_threshold: return "unequal_threshold";
     case F::noise_adapt_time_s: return "noise_adapt_time_s";
     case F::noise_max_scale: return "noise_max_scale";
+    case F::speed_deficit_time_s: return "speed_deficit_time_s";
     default: return "none";
   }
 }
@@ -245,6 +255,10 @@ struct FaultReport {
   Scalar thrust_scale = Scalar(1);                  ///< c: -m f_z / (modelled thrust)
   Vec3<Scalar> torque_bias_nm = Vec3<Scalar>::Zero();  ///< b [N m], FRD
   Scalar time_s = Scalar(0);                        ///< estimator time (sum of accepted dt)
+  /// With ESC telemetry: low-passed measured over modelled squared speed of each rotor
+  /// (speed_deficit_time_s); below 1 the motor does not reach its command (docs/theory.md
+  /// §11.10). 1 without telemetry.
+  Vec4<Scalar> speed_ratio = Vec4<Scalar>::Ones();
   std::uint8_t detected = 0u;                       ///< threshold + hysteresis + persistence
   std::uint8_t complete_loss = 0u;                  ///< theta at the top of Theta or speed ~ 0
   std::uint8_t low_confidence = 0u;                 ///< drag part (or theta) below min_confidence
@@ -375,6 +389,9 @@ class FaultEstimator {
   }
   /// Filtered squared speeds the rotors had (same filter as measured_wrench).
   [[nodiscard]] Vec filtered_omega_sq() const noexcept { return filt_.template segment<4>(kChanSpeed); }
+  /// With telemetry: the low-passed model-minus-measured squared speed d the regressor adds to
+  /// the measured speeds (docs/theory.md §11.10); zero until telemetry arrives.
+  [[nodiscard]] const Vec& speed_deficit_omega_sq() const noexcept { return blend_.deficit; }
   /// Modelled filtered wrench for effectiveness (eta_alpha, eta_beta) with the estimated
   /// nuisances: (c M_0 diag(eta_a) W_f, M_tau diag(eta) W_f + b) [N, N m].
   [[nodiscard]] Vec model_wrench(const Vec& eta_alpha, const Vec& eta_beta) const noexcept {
@@ -410,6 +427,7 @@ class FaultEstimator {
     input_prev_.setZero();
     speed_model_.setZero();
     command_prev_.setZero();
+    blend_.reset();
     started_ = false;
     filters_ready_ = false;
     settle_left_s_ = Scalar(0);
@@ -461,6 +479,7 @@ class FaultEstimator {
     const Scalar td = params_.motor_time_constant_down_s;
     gain_up_ = tu > Scalar(0) ? Scalar(1) - std::exp(-h / tu) : Scalar(1);
     gain_down_ = td > Scalar(0) ? Scalar(1) - std::exp(-h / td) : Scalar(1);
+    gain_deficit_ = Scalar(1) - std::exp(-h / params_.speed_deficit_time_s);
   }
 
   Status update_impl(const Vec3<Scalar>& gyro, const Vec3<Scalar>& force, const Vec& applied, const Vec* measured,
@@ -489,7 +508,12 @@ class FaultEstimator {
       }
     }
     command_prev_ = command;
-    Vec w = measured != nullptr ? measured->cwiseAbs2() : speed_model_.cwiseAbs2();
+    Vec w = speed_model_.cwiseAbs2();
+    if (measured != nullptr) {
+      // docs/theory.md §11.10: the measured speeds above 1 / (2 pi T), the model below.
+      w = blend_.blend(measured->cwiseAbs2(), w, gain_deficit_);
+      report_.speed_ratio = blend_.ratio(Scalar(0.01) * hover_w_);
+    }
     ChanVec u;
     u.template segment<3>(kChanGyro) = gyro;
     u.template segment<3>(kChanGyroscopic) = gyro.cross(inertia_kgm2_.cwiseProduct(gyro));
@@ -999,6 +1023,8 @@ class FaultEstimator {
   bool unequal_ = false;
   Scalar ad11_{}, ad12_{}, ad21_{}, ad22_{}, bd1_{}, bd2_{};
   Scalar gain_up_ = Scalar(1);
+  Scalar gain_deficit_ = Scalar(1);
+  detail::SpeedBlend<Scalar> blend_{};  // telemetry (docs/theory.md §11.10)
   Scalar gain_down_ = Scalar(1);
   Status status_ = Status::ok;
   bool started_ = false;

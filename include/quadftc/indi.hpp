@@ -32,6 +32,7 @@
 #include "quadftc/backstepping.hpp"
 #include "quadftc/controller.hpp"
 #include "quadftc/detail/law_helpers.hpp"
+#include "quadftc/detail/speed_blend.hpp"
 #include "quadftc/fault_estimator.hpp"
 #include "quadftc/mixer.hpp"
 #include "quadftc/params.hpp"
@@ -135,6 +136,7 @@ class IndiAttitude {
     filter_w_rad_s_ = Scalar(2) * Constants<Scalar>::pi() * gains.filter_cutoff_hz;
     filter_zeta_ = gains.filter_damping;
     motor_tau_s_ = gains.motor_time_constant_s;
+    speed_deficit_time_s_ = gains.speed_deficit_time_s;
     rotor_inertia_kgm2_ = gains.rotor_inertia_kgm2;
     speed_unit_rad_s_ = gains.speed_unit_rad_s;
     rate_rho_ = adaptation.rate_rho;
@@ -211,6 +213,7 @@ class IndiAttitude {
     if (dt_s != gain_dt_s_) {
       gain_dt_s_ = dt_s;
       motor_gain_ = Scalar(1) - std::exp(-dt_s / motor_tau_s_);
+      blend_gain_ = Scalar(1) - std::exp(-dt_s / speed_deficit_time_s_);
     }
     for (int s = 0; s < 4; ++s) {
       const Scalar v = allocation.omega_sq(s);
@@ -225,14 +228,18 @@ class IndiAttitude {
     return st;
   }
 
-  /// Measured squared rotor speeds (ESC telemetry) for the next compute(): the filter then
-  /// sees them instead of the model, and the model is set to them. Non-finite or negative
-  /// values: ignored, bad_command.
+  /// Measured squared rotor speeds (ESC telemetry) for the next compute(). Its filter then
+  /// sees the blend of docs/theory.md §11.10: these speeds above 1 / (2 pi T), the rotor
+  /// model below (T = speed_deficit_time_s). A motor that falls short of its command thus
+  /// stays in the actuator state as a loss of the command's effectiveness, and the increment
+  /// keeps its integral action. The rotor model itself follows the command only.
+  /// Non-finite or negative values: ignored, bad_command.
   [[nodiscard]] Status set_measured_omega_sq(const Vec4S& omega_sq) noexcept {
     if (!((omega_sq.array() >= Scalar(0)).all() && (omega_sq.array() <= max_omega_sq()).all())) {
       return Status::bad_command;
     }
-    speed_ = omega_sq.cwiseSqrt();
+    measured_w_ = omega_sq;
+    has_measured_ = true;
     return Status::ok;
   }
 
@@ -297,6 +304,8 @@ class IndiAttitude {
   void reset() noexcept {
     law_.reset();
     estimator_.reset();
+    blend_.reset();
+    has_measured_ = false;
     initialised_ = false;
     G_ = base_;
     theta_rho_ = theta_rho_set_;
@@ -322,7 +331,7 @@ class IndiAttitude {
   [[nodiscard]] const SecondOrderLowPass<Scalar, 3>& gyro_filter() const noexcept { return gyro_; }
   /// Filtered actuator state Omega_bar_f and its derivative.
   [[nodiscard]] const SecondOrderLowPass<Scalar, 4>& actuator_filter() const noexcept { return actuator_; }
-  /// Squared rotor speeds of the actuator model (or the last measurement).
+  /// Squared rotor speeds of the actuator model (driven by the applied command).
   [[nodiscard]] Vec4S actuator_omega_sq() const noexcept { return speed_.cwiseAbs2(); }
   [[nodiscard]] const BacksteppingLaw<Scalar>& law() const noexcept { return law_; }
   /// Longest accepted step [s].
@@ -344,7 +353,11 @@ class IndiAttitude {
 
   // Gyro and actuator state through the same filter (synchronised, Smeur 2016).
   void update_filters(const Vec3<Scalar>& w) noexcept {
-    const Vec4S u = speed_.cwiseAbs2();
+    Vec4S u = speed_.cwiseAbs2();
+    if (has_measured_) {
+      u = blend_.blend(measured_w_, u, blend_gain_);
+      has_measured_ = false;
+    }
     gyro_derivative_prev_ = gyro_.derivative;
     actuator_prev_ = actuator_.value;
     if (!initialised_) {
@@ -434,6 +447,8 @@ class IndiAttitude {
   Vec3<Scalar> nu_ = Vec3<Scalar>::Zero();
   Vec4S yaw_sign_;
   Vec4S speed_;
+  Vec4S measured_w_ = Vec4S::Zero();  // telemetry for the next filter step
+  detail::SpeedBlend<Scalar> blend_{};  // docs/theory.md §11.10
   Vec4S theta_rho_ = Vec4S::Zero();
   Vec4S theta_kappa_ = Vec4S::Zero();
   Vec4S theta_rho_set_;
@@ -445,6 +460,7 @@ class IndiAttitude {
   Scalar filter_w_rad_s_{};
   Scalar filter_zeta_{};
   Scalar motor_tau_s_{};
+  Scalar speed_deficit_time_s_{};
   Scalar rotor_inertia_kgm2_{};
   Scalar speed_unit_rad_s_{};
   Scalar rate_rho_{};
@@ -454,6 +470,8 @@ class IndiAttitude {
   Scalar dt_s_ = Scalar(1e-3);
   Scalar gain_dt_s_ = Scalar(-1);
   Scalar motor_gain_ = Scalar(0);
+  Scalar blend_gain_ = Scalar(0);
+  bool has_measured_ = false;
   bool initialised_ = false;
   bool refused_ = false;
   Status status_ = Status::ok;

@@ -384,6 +384,7 @@ enum class IndiGainsField : std::uint8_t {
   motor_time_constant_s = 1u << 4,
   rotor_inertia_kgm2 = 1u << 5,
   speed_unit_rad_s = 1u << 6,
+  speed_deficit_time_s = 1u << 7,
 };
 namespace detail {
 template <>
@@ -399,9 +400,14 @@ struct IndiGains {
   Scalar motor_time_constant_s;           ///< first-order rotor-speed model of the actuators [s]
   Scalar rotor_inertia_kgm2;              ///< J_r of one rotor + propeller; 0 turns the yaw term off
   Scalar speed_unit_rad_s;                ///< one unit of rotor speed in rad/s (rpm: 2 pi / 60)
+  /// With measured speeds: time constant of the blend of measured and modelled speeds [s]
+  /// (docs/theory.md §11.10): the model below 1 / (2 pi T), so the increment keeps its
+  /// integral action when a motor falls short of its command.
+  Scalar speed_deficit_time_s;
 
   /// bandwidth, damping, speed unit finite and > 0; filter cut-off in [0.01, 1e4] Hz, its
-  /// damping in [0.1, 10]; motor time constant in [1e-4, 10] s; J_r in [0, 1] kg m^2.
+  /// damping in [0.1, 10]; motor time constant in [1e-4, 10] s; J_r in [0, 1] kg m^2;
+  /// speed_deficit_time_s in [1e-3, 100] s.
   [[nodiscard]] constexpr IndiGainsField validate() const noexcept {
     using detail::flag_unless;
     const auto positive = [](Scalar x) { return detail::is_positive(x); };
@@ -414,6 +420,8 @@ struct IndiGains {
                      IndiGainsField::motor_time_constant_s);
     e |= flag_unless(detail::in_range(rotor_inertia_kgm2, Scalar(0), Scalar(1)), IndiGainsField::rotor_inertia_kgm2);
     e |= flag_unless(detail::is_positive(speed_unit_rad_s), IndiGainsField::speed_unit_rad_s);
+    e |= flag_unless(detail::in_range(speed_deficit_time_s, Scalar(1e-3), Scalar(100)),
+                     IndiGainsField::speed_deficit_time_s);
     return e;
   }
 };

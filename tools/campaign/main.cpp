@@ -63,6 +63,7 @@ struct Case {
   bool series = false;         // write a time-series CSV
   bool aided = false;          // the filter gets the plant's acceleration (SimConfig::aided_attitude)
   bool telemetry = false;      // the estimator gets the plant's rotor speeds (SimConfig::esc_telemetry)
+  bool motor_site = false;     // the faults act on the motors (SimConfig::fault_site)
 };
 
 // ===== Fault-report adapter: where the per-rotor estimates and detections come from =====
@@ -169,6 +170,7 @@ quadftc::sim::SimConfig<S> config_of(const Case& c) {
   cfg.altitude_loop = c.altitude;
   cfg.aided_attitude = c.aided;
   cfg.esc_telemetry = c.telemetry;
+  cfg.fault_site = c.motor_site ? quadftc::sim::FaultSite::motor : quadftc::sim::FaultSite::rotor;
   cfg.mismatch.mass_scale = static_cast<S>(c.mm.mass_scale);
   cfg.mismatch.inertia_scale = c.mm.inertia_scale.cast<S>();
   cfg.mismatch.cg_offset_m = c.mm.cg_offset_m.cast<S>();
@@ -490,6 +492,10 @@ int run(int argc, char** argv) {
   bool telemetry = false;
   app.add_flag("--esc-telemetry", telemetry,
                "give every run's fault estimator the plant's rotor speeds (ideal ESC telemetry) instead of its motor model");
+  std::string fault_site = "rotor";
+  app.add_option("--fault-site", fault_site,
+                 "where every run's faults act: rotor (coefficients) or motor (the speed falls short of the command)")
+      ->check(CLI::IsMember({"rotor", "motor"}));
   CLI11_PARSE(app, argc, argv);
 
   std::error_code ec;
@@ -502,6 +508,7 @@ int run(int argc, char** argv) {
   for (Case& c : cases) {
     c.aided = aided;
     c.telemetry = telemetry;
+    c.motor_site = fault_site == "motor";
   }
   std::vector<Record> records(cases.size());
   std::atomic<std::size_t> next{0};
@@ -550,6 +557,7 @@ int run(int argc, char** argv) {
   j["detection"] = kDetectionSource;
   j["aided_attitude"] = aided;
   j["esc_telemetry"] = telemetry;
+  j["fault_site"] = fault_site;
   j["controllers"] = controllers;
   j["runs"] = nlohmann::ordered_json::array();
   for (std::size_t i = 0; i < cases.size(); ++i) j["runs"].push_back(to_json(cases[i], records[i], i));

@@ -129,23 +129,24 @@ if(QUADFTC_BUILD_TESTS)
     set_tests_properties(sim_cli_feed_forward_follows_the_ramp PROPERTIES
       DEPENDS "sim_cli_roll_ramp_ff;sim_cli_roll_ramp_no_ff;sim_cli_roll_ramp_aided")
 
-    # Plant motors at 50 ms against the estimator's 12.5 / 25 ms model, rotor 1 at 0.8: with
-    # --esc-telemetry the fault report names rotor 1 alone (check_telemetry.py).
+    # Rotor 1's motor reaches sqrt(0.8) of its commanded speed (--fault-site motor): with
+    # --esc-telemetry the fault report names rotor 1 alone and its speed ratio shows the motor
+    # (check_telemetry.py; docs/theory.md section 11.10).
     foreach(tel telemetry model)
       set(tel_flag "")
       if(tel STREQUAL "telemetry")
         set(tel_flag "--esc-telemetry")
       endif()
-      add_test(NAME sim_cli_slow_motors_${tel}
+      add_test(NAME sim_cli_motor_fault_${tel}
         COMMAND quadftc-sim --scenario exp1 --controller adaptive --preset tuned --altitude --fault-rotor 1
-                --fault-factor 0.8 --motor-tau 0.05 ${tel_flag} --out ${sim_out}/slow_motors_${tel} --seed 1
+                --fault-factor 0.8 --fault-site motor ${tel_flag} --out ${sim_out}/motor_fault_${tel} --seed 1
                 --duration 10 --log-every 50)
     endforeach()
     add_test(NAME sim_cli_telemetry_names_the_faulted_rotor
       COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_telemetry.py
-              ${sim_out}/slow_motors_telemetry ${sim_out}/slow_motors_model)
+              ${sim_out}/motor_fault_telemetry ${sim_out}/motor_fault_model)
     set_tests_properties(sim_cli_telemetry_names_the_faulted_rotor PROPERTIES
-      DEPENDS "sim_cli_slow_motors_telemetry;sim_cli_slow_motors_model")
+      DEPENDS "sim_cli_motor_fault_telemetry;sim_cli_motor_fault_model")
 
     # The switching loop (sim/spinning_flight.hpp): metrics.json recomputed from the CSV.
     # X450: rotor 1 lost at 5 s is reported and the reduced law is on within 50 ms; exp1's

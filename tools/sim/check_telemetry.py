@@ -1,15 +1,18 @@
 #!/usr/bin/env python3
-"""Rotor 1 at alpha = beta = 0.8 from 5 s, plant motors at 50 ms (the estimator's model: 12.5 /
-25 ms), altitude hold, with --esc-telemetry (docs/theory.md section 11.9). Given the rotor
-speeds, the fault estimator must report rotor 1 alone: theta within 0.03 of 0.2 at the end,
-detected after the fault, no healthy rotor ever detected. The run without telemetry is
-printed beside it, not judged (FaultClosedLoop.RotorSpeedTelemetryRemovesTheMotorLagError
-checks that the lag error is there). Usage: check_telemetry.py TELEMETRY_DIR MODEL_DIR"""
+"""Rotor 1's motor at sqrt(0.8) of its commanded speed from 5 s (--fault-site motor: the same
+wrench per squared command as alpha = beta = 0.8), altitude hold, with --esc-telemetry
+(docs/theory.md section 11.10). The telemetry shows the speed loss; the fault estimator must
+still report rotor 1 alone as a loss of the command's effectiveness: theta within 0.03 of 0.2
+at the end, detected after the fault, no healthy rotor ever detected, and the report's speed
+ratio 0.8 +- 0.03 on rotor 1 and 1 +- 0.03 on the others. The run without telemetry is
+printed beside it, not judged. Usage: check_telemetry.py TELEMETRY_DIR MODEL_DIR"""
 import json
 import sys
 
 tel, model = (json.load(open(d + "/metrics.json")) for d in sys.argv[1:3])
 bad = []
+if tel.get("fault_site") != "motor" or model.get("fault_site") != "motor":
+    bad.append("fault_site %r / %r, expected motor / motor" % (tel.get("fault_site"), model.get("fault_site")))
 if tel.get("esc_telemetry") is not True or model.get("esc_telemetry") is not False:
     bad.append("esc_telemetry flags %r / %r, expected true / false" % (tel.get("esc_telemetry"),
                                                                     model.get("esc_telemetry")))
@@ -29,6 +32,9 @@ for s in range(1, 4):
         bad.append("healthy rotor %d detected at %.3f s" % (s + 1, f["detect_time_s"][s]))
     if f["theta"][s] > 0.03:
         bad.append("healthy rotor %d theta %.3f > 0.03" % (s + 1, f["theta"][s]))
+for s, want in enumerate((0.8, 1.0, 1.0, 1.0)):
+    if abs(f["speed_ratio"][s] - want) > 0.03:
+        bad.append("rotor %d speed ratio %.3f, expected %.1f +- 0.03" % (s + 1, f["speed_ratio"][s], want))
 if tel.get("diverged") or tel.get("crashed"):
     bad.append("the telemetry run diverged or crashed")
 for b in bad:

@@ -79,6 +79,7 @@ struct Options {
   bool no_feed_forward = false;  // SimConfig::reference_feed_forward = false
   bool aided_attitude = false;   // SimConfig::aided_attitude = true
   bool esc_telemetry = false;    // SimConfig::esc_telemetry = true
+  std::string fault_site = "rotor";  // SimConfig::fault_site
   bool imu_given = false;
   bool preset_given = false;
   long log_every = 5;
@@ -147,6 +148,10 @@ int parse(int argc, char** argv, Options& o) {
   app.add_flag("--esc-telemetry", o.esc_telemetry,
                "give the fault estimator the plant's rotor speeds (ideal ESC telemetry) instead of its motor model "
                "(docs/theory.md)");
+  app.add_option("--fault-site", o.fault_site,
+                 "where the faults act: rotor (coefficients) or motor (the speed falls short of the command; "
+                 "docs/simulation.md)")
+      ->check(CLI::IsMember({"rotor", "motor"}));
   auto* preset = app.get_option("--preset");
   auto* imu = app.add_option("--imu", o.imu, "IMU model")->check(CLI::IsMember({"mpu9250", "uncalibrated", "ideal"}));
   app.add_option("--scalar", o.scalar, "floating-point type of the loop")->check(CLI::IsMember({"float", "double"}));
@@ -320,6 +325,7 @@ int run(const Options& o, const Resolved<S>& rv, Controller controller) {
   js["reference_feed_forward"] = cfg.reference_feed_forward;
   js["aided_attitude"] = cfg.aided_attitude;
   js["esc_telemetry"] = cfg.esc_telemetry;
+  js["fault_site"] = cfg.fault_site == sim::FaultSite::motor ? "motor" : "rotor";
   js["fault_rotor"] = o.fault_rotor;
   js["fault_factor"] = o.fault_rotor > 0 ? num(o.fault_factor) : nlohmann::ordered_json();
   js["motor_time_constant_s"] = o.motor_tau_s > 0.0 ? num(o.motor_tau_s) : nlohmann::ordered_json();
@@ -364,6 +370,7 @@ int run(const Options& o, const Resolved<S>& rv, Controller controller) {
     f["theta_drag"] = vec4(fr.theta_drag);
     f["confidence"] = vec4(fr.confidence);
     f["confidence_drag"] = vec4(fr.confidence_drag);
+    f["speed_ratio"] = vec4(fr.speed_ratio);
     f["detected"] = bits4(fr.detected);
     f["detect_time_s"] = times4(fr.detect_time_s);
     f["complete_loss"] = bits4(fr.complete_loss);
@@ -412,6 +419,7 @@ int run_switching(const Options& o, const std::string& vehicle, const quadftc::s
   if (o.no_yaw_trade) return refuse("--no-yaw-trade");
   if (o.aided_attitude) return refuse("--aided-attitude");
   if (o.esc_telemetry) return refuse("--esc-telemetry");
+  if (o.fault_site != "rotor") return refuse("--fault-site motor");
   if (o.sigma_rho >= 0.0 || o.sigma_kappa >= 0.0) return refuse("adaptation gains (its laws do not adapt)");
   const S t_af = std::isfinite(sc.fault_time_s) ? sc.fault_time_s : sc.duration_s;
   const bool x450 = vehicle == "rflysim-x450";
@@ -597,6 +605,7 @@ int dispatch(const Options& o) {
   if (o.no_feed_forward) rv.cfg.reference_feed_forward = false;
   if (o.aided_attitude) rv.cfg.aided_attitude = true;
   if (o.esc_telemetry) rv.cfg.esc_telemetry = true;
+  if (o.fault_site == "motor") rv.cfg.fault_site = sim::FaultSite::motor;
   rv.settings.paper_preset = rv.preset == "paper";
   rv.settings.altitude = rv.altitude;
   if (o.sigma_rho >= 0.0) rv.settings.sigma_rho = o.sigma_rho;

@@ -60,6 +60,9 @@ struct SimConfig {
   /// Give the loop the plant's rotor speeds of each sample instant (AttitudeLoop::step_measured):
   /// ideal ESC telemetry, which a fault estimator then uses instead of its motor model.
   bool esc_telemetry = false;
+  /// Where the scenario's faults act: on the rotors (default) or on the motors, whose speeds
+  /// then fall short of the command (plant.hpp); the same wrench, other telemetry.
+  FaultSite fault_site = FaultSite::rotor;
   std::uint64_t seed = 1u;
   Scalar control_dt_s = Scalar(1e-3);  ///< 1 ms: the paper's control period
   int substeps = 4;                    ///< plant RK4 steps per control period
@@ -114,6 +117,7 @@ template <typename Scalar>
                                                   cg_offset_mixer<Scalar>(c.mixer, c.mismatch.cg_offset_m), c.substeps,
                                                   c.drag_per_s);
   p.motors = plant_motors<Scalar>(p.motors, c.mismatch);
+  p.fault_site = c.fault_site;
   return p;
 }
 

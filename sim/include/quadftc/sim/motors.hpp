@@ -66,6 +66,12 @@ class RotorBank {
   }
 
   /// Set the speeds and commands directly (initial condition, e.g. hover).
+  /// Scale the held command by factor >= 0 per rotor, after the limits (a motor that cannot
+  /// reach its command: plant.hpp's motor faults). A non-finite or negative factor stops it.
+  void scale_command(const Vector& factor) noexcept {
+    for (int s = 0; s < N; ++s) command_(s) *= factor(s) >= Scalar(0) ? factor(s) : Scalar(0);
+  }
+
   void reset(const Vector& speed) noexcept {
     for (int s = 0; s < N; ++s) {
       speed_(s) = std::isfinite(speed(s)) ? clamp(speed(s), params_.speed_min, params_.speed_max) : params_.speed_min;

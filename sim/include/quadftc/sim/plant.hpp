@@ -13,6 +13,13 @@
 /// seen from above when its yaw entry M(3, s) > 0 (mixer.hpp's sign rule), i.e. its angular
 /// velocity points up, along -z_B, so h_r = -J_r sum_s sign(M(3, s)) Omega_s e_z (FRD);
 /// a lost rotor (alpha = 0) is taken as stopped.
+/// Where a fault acts (FaultSite): on the rotor (default), the speeds follow the command and
+/// the coefficients are alpha rho, beta kappa; on the motor, the motor reaches only
+/// sqrt(alpha) of its commanded speed (its squared-speed command is scaled by alpha) and the
+/// coefficients are rho, (beta / alpha) kappa. The wrench per squared command is the same
+/// both ways; only measured rotor speeds (ESC telemetry) tell them apart (docs/simulation.md).
+
+#include <cstdint>
 
 #include "quadftc/mixer.hpp"
 #include "quadftc/params.hpp"
@@ -24,6 +31,9 @@
 
 namespace quadftc::sim {
 
+/// Where the schedule's alpha, beta act (see the file comment).
+enum class FaultSite : std::uint8_t { rotor, motor };
+
 /// Everything that defines the plant.
 template <typename Scalar, int N>
 struct PlantParams {
@@ -31,6 +41,7 @@ struct PlantParams {
   MotorParams<Scalar> motors;
   Effectiveness<Scalar, N> mixer;  ///< healthy M (mixer_matrix / plus_mixer / x_mixer)
   int substeps;                    ///< RK4 steps per call of step(); >= 1
+  FaultSite fault_site;            ///< where the faults act
 };
 
 /// Rigid body and motor parameters from the library's VehicleParams, with Gazebo's lags
@@ -41,7 +52,7 @@ template <typename Scalar>
   return PlantParams<Scalar, 4>{
       RigidBodyParams<Scalar>{v.mass_kg, Vec3<Scalar>(v.inertia_kgm2[0], v.inertia_kgm2[1], v.inertia_kgm2[2]),
                               v.gravity_mps2, Vec3<Scalar>(drag_per_s, drag_per_s, Scalar(0))},
-      gazebo_motor_lag<Scalar>(v.rotor_speed_min, v.rotor_speed_max), mixer, substeps};
+      gazebo_motor_lag<Scalar>(v.rotor_speed_min, v.rotor_speed_max), mixer, substeps, FaultSite::rotor};
 }
 
 /// The simulated vehicle.
@@ -65,7 +76,12 @@ class Plant {
   }
 
   /// Hold a squared-speed command until the next call (zero-order hold).
-  [[nodiscard]] Status command(const Vector& omega_sq) noexcept { return rotors_.command_squared(omega_sq); }
+  /// With motor faults the motor is commanded alpha(t) omega_sq (t: now), after the limits.
+  [[nodiscard]] Status command(const Vector& omega_sq) noexcept {
+    const Status st = rotors_.command_squared(omega_sq);
+    if (params_.fault_site == FaultSite::motor) rotors_.scale_command(faults_.alpha(time_s_).cwiseSqrt());
+    return st;
+  }
 
   /// Advance the plant by dt [s] (substeps RK4 steps).
   void step(Scalar dt) noexcept {
@@ -78,7 +94,7 @@ class Plant {
       const Vec4<Scalar> w_end = wrench_at(t_end);
       // Both ends with the faults at the end: a rotor lost in this substep takes its
       // momentum with it (no reaction impulse from the loss itself).
-      const Vector alpha_end = faults_.alpha(t_end);
+      const Vector alpha_end = rotor_alpha(t_end);
       const Vec3<Scalar> h_start = rotor_momentum(alpha_end, speed_start);
       const Vec3<Scalar> h_end = rotor_momentum(alpha_end, rotors_.speed());
       state_ = body_.step(state_, w_start, w_end, h, h_start, h_end);
@@ -89,7 +105,7 @@ class Plant {
   /// Angular momentum of the rotors about body z now [kg m^2/s], FRD (zero without rotor
   /// inertia).
   [[nodiscard]] Vec3<Scalar> rotor_momentum() const noexcept {
-    return rotor_momentum(faults_.alpha(time_s_), rotors_.speed());
+    return rotor_momentum(rotor_alpha(time_s_), rotors_.speed());
   }
 
   /// Rotor wrench now (true faults, current speeds).
@@ -98,9 +114,19 @@ class Plant {
   [[nodiscard]] Vec3<Scalar> specific_force_body() const noexcept {
     return body_.specific_force_body(state_, wrench_now());
   }
-  /// True effectiveness B(alpha(t), beta(t)).
+  /// True effectiveness of the rotors' squared speeds: B(alpha(t), beta(t)) with rotor
+  /// faults, B(1, beta(t) / alpha(t)) with motor faults (a stopped motor: B(1, 1)).
   [[nodiscard]] Effectiveness<Scalar, N> effectiveness_at(Scalar t) const noexcept {
-    return faulted_effectiveness<Scalar, N>(params_.mixer, faults_.alpha(t), faults_.beta(t));
+    if (params_.fault_site == FaultSite::rotor) {
+      return faulted_effectiveness<Scalar, N>(params_.mixer, faults_.alpha(t), faults_.beta(t));
+    }
+    const Vector alpha = faults_.alpha(t);
+    const Vector beta = faults_.beta(t);
+    Vector drag = Vector::Ones();
+    for (int s = 0; s < N; ++s) {
+      if (alpha(s) > Scalar(0)) drag(s) = beta(s) / alpha(s);
+    }
+    return faulted_effectiveness<Scalar, N>(params_.mixer, Vector::Ones(), drag);
   }
 
   [[nodiscard]] const RigidBodyState<Scalar>& state() const noexcept { return state_; }
@@ -118,6 +144,12 @@ class Plant {
     const Scalar t = time_s_ + y;
     time_carry_ = (t - time_s_) - y;
     return t;
+  }
+
+  // The alpha of the rotor itself: with motor faults the rotor is whole (its speed shows the
+  // fault), so only a rotor fault with alpha = 0 stops it.
+  [[nodiscard]] Vector rotor_alpha(Scalar t) const noexcept {
+    return params_.fault_site == FaultSite::rotor ? faults_.alpha(t) : Vector::Ones();
   }
 
   [[nodiscard]] Vec3<Scalar> rotor_momentum(const Vector& alpha, const Vector& speed) const noexcept {
