@@ -395,7 +395,7 @@ TYPED_TEST(AttitudeLoopTest, RotorSpeedTelemetryIsTheIndiActuatorState) {
   EXPECT_GT((r.wrench - modelled.step(imu, sp, dt).wrench).template tail<3>().norm(), S(1e-3));
   // Held for 40 blend time constants, the measured speeds (here never what the rotors were
   // commanded) fade from the filter: it holds the model's squared speeds.
-  for (int i = 0; i < 2000; ++i) r = measured.step_measured(imu, speed, sp, dt);
+  for (int i = 0; i < 2000; ++i) (void)measured.step_measured(imu, speed, sp, dt);
   const Vec4<S> model_w = measured.controller().actuator_omega_sq();
   const Vec4<S> filtered = measured.controller().actuator_filter().value;
   EXPECT_LT((filtered - model_w).norm(), S(0.02) * (speed_sq - model_w).norm());

@@ -35,6 +35,7 @@ struct Outcome {
   S final_theta = 0;
   S thrust_scale = 1;
   Vec4<S> speed_ratio = Vec4<S>::Ones();  // FaultReport::speed_ratio at the end
+  S lag_scale = 1;                        // FaultReport::motor_lag_scale at the end
   bool finite = true;
 };
 
@@ -103,6 +104,7 @@ Outcome fly(int rotor, S alpha, S mass_factor, quadftc::AdaptationMethod method,
   o.final_theta = faulted ? loop.controller().fault_report().theta(rotor) : S(0);
   o.thrust_scale = loop.controller().fault_report().thrust_scale;
   o.speed_ratio = loop.controller().fault_report().speed_ratio;
+  o.lag_scale = loop.controller().fault_report().motor_lag_scale;
   o.finite = !loop.ever_non_finite();
   return o;
 }
@@ -287,11 +289,13 @@ TEST(FaultClosedLoop, EqualLossOfTwoRotorsThatSpinTheSameWayStaysCoupled) {
 // docs/theory.md §11.9-11.10: plant motors four times slower to spin up (50 ms) than the
 // estimator's model (12.5 ms up, 25 ms down), rotor 1 at 0.8 in the campaign's altitude hold.
 // The model's speeds run ahead of the rotors' whenever the command moves; with the composite
-// law the error feeds a limit cycle and healthy rotors are blamed. Measured speeds (ESC
-// telemetry) used alone remove the model from the regressor: the same targets as with matched
-// motors. That is the blend with a long time constant (100 s: faults in the rotors only). The
-// default blend (50 ms) keeps the model below 3 Hz, where a motor's speed loss shows, so part
-// of the lag error comes back; it is still smaller than with the model alone.
+// law the error feeds a limit cycle and healthy rotors are blamed. With ESC telemetry the
+// regressor takes the measured speeds (alone: a blend time of 100 s; or blended with the
+// model below 1 / (2 pi T) at the default T, with the model's lag identified from the same
+// telemetry). Telemetry alone meets the targets of matched motors. The blend does too except
+// the healthy rotors' 0.03: the lag is identified over seconds (factor 1 -> 2.7), and until then
+// part of its error passes below 1 / (2 pi T) (measured 0.047; no detection). The identified
+// factor on the model's time constants lies between the truth's 2 (down) and 4 (up).
 TEST(FaultClosedLoop, RotorSpeedTelemetryRemovesTheMotorLagError) {
   const auto composite = quadftc::AdaptationMethod::composite;
   const Outcome model = fly(0, S(0.8), S(1), composite, S(9), Extras{S(0.05), false, true});
@@ -300,25 +304,31 @@ TEST(FaultClosedLoop, RotorSpeedTelemetryRemovesTheMotorLagError) {
   const Outcome measured = fly(0, S(0.8), S(1), composite, S(9), measured_only);
   const Outcome blended = fly(0, S(0.8), S(1), composite, S(9), Extras{S(0.05), true, true});
   std::printf("plant motor lag 50 ms: max healthy %.4f / %.4f / %.4f, false detections %d / %d / %d, within 0.03 after"
-              " %.3f / %.3f s, detect %.3f / %.3f s (motor model / telemetry alone / default blend)\n",
+              " %.3f / %.3f / %.3f s, detect %.3f / %.3f / %.3f s, lag factor %.2f (motor model / telemetry alone /"
+              " default blend)\n",
               model.max_healthy, measured.max_healthy, blended.max_healthy, model.false_detections,
-              measured.false_detections, blended.false_detections, model.within_s, measured.within_s, model.detect_s,
-              measured.detect_s);
+              measured.false_detections, blended.false_detections, model.within_s, measured.within_s, blended.within_s,
+              model.detect_s, measured.detect_s, blended.detect_s, blended.lag_scale);
   EXPECT_TRUE(model.finite && measured.finite && blended.finite);
   EXPECT_GT(model.max_healthy, S(0.05));  // the mismatch this test is about is there
+  EXPECT_DOUBLE_EQ(model.lag_scale, S(1));  // nothing identified without telemetry
   EXPECT_LE(measured.max_healthy, S(0.03));
-  EXPECT_EQ(measured.false_detections, 0);
-  EXPECT_LE(measured.within_s, S(0.5));
-  EXPECT_LE(measured.detect_s, S(0.1));
-  EXPECT_LT(blended.max_healthy, model.max_healthy);
+  EXPECT_LE(blended.max_healthy, S(0.05));
+  for (const Outcome* o : {&measured, &blended}) {
+    EXPECT_EQ(o->false_detections, 0);
+    EXPECT_LE(o->within_s, S(0.5));
+    EXPECT_LE(o->detect_s, S(0.1));
+  }
+  EXPECT_GT(blended.lag_scale, S(2));
+  EXPECT_LT(blended.lag_scale, S(4));
 }
 
 // docs/theory.md §11.10: the fault in the motor (rotor 1 reaches sqrt(0.8) of its commanded
 // speed; the same wrench per squared command as a rotor fault of 0.8). The telemetry shows
 // the speed loss, so measured speeds used alone explain the thrust and see no fault, and the
 // law would allocate to a rotor that cannot follow. The blend keeps the command's
-// effectiveness: the fault is estimated and detected as without telemetry, and the report's
-// speed ratio says where it is, 0.8 on rotor 1 and 1 elsewhere.
+// effectiveness: the fault is estimated and detected, the report's speed ratio says where it
+// is (0.8 on rotor 1, 1 elsewhere), and the matched motors' lag is identified as such.
 TEST(FaultClosedLoop, MotorSpeedLossWithTelemetryIsStillAFault) {
   const auto composite = quadftc::AdaptationMethod::composite;
   Extras blended{S(0), true, true};
@@ -328,18 +338,17 @@ TEST(FaultClosedLoop, MotorSpeedLossWithTelemetryIsStillAFault) {
   const Outcome b = fly(0, S(0.8), S(1), composite, S(8), blended);
   const Outcome m = fly(0, S(0.8), S(1), composite, S(8), measured_only);
   std::printf("motor at 0.8 with telemetry: within 0.03 after %.3f / %.3f s, detect %.3f / %.3f s, final %.4f / %.4f,"
-              " speed ratio (%.3f, %.3f, %.3f, %.3f) (default blend / telemetry alone)\n",
+              " speed ratio (%.3f, %.3f, %.3f, %.3f), lag factor %.3f (default blend / telemetry alone)\n",
               b.within_s, m.within_s, b.detect_s, m.detect_s, b.final_theta, m.final_theta, b.speed_ratio(0),
-              b.speed_ratio(1), b.speed_ratio(2), b.speed_ratio(3));
+              b.speed_ratio(1), b.speed_ratio(2), b.speed_ratio(3), b.lag_scale);
   EXPECT_TRUE(b.finite && m.finite);
   EXPECT_LE(b.within_s, S(0.5));
-  // Slower than the 100 ms of a rotor fault: the deficit reaches the regressor through the
-  // blend's 50 ms low-pass first (measured 0.107 s; docs/theory.md §11.10).
-  EXPECT_LE(b.detect_s, S(0.15));
+  EXPECT_LE(b.detect_s, S(0.1));
   EXPECT_LE(b.max_healthy, S(0.03));
   EXPECT_EQ(b.false_detections, 0);
   EXPECT_NEAR(b.speed_ratio(0), S(0.8), S(0.02));
   for (int s = 1; s < 4; ++s) EXPECT_NEAR(b.speed_ratio(s), S(1), S(0.02)) << s;
+  EXPECT_NEAR(b.lag_scale, S(1), S(0.1));
   EXPECT_LT(m.final_theta, S(0.1));  // telemetry alone: the speed loss is not seen as a fault
 }
 

@@ -135,7 +135,7 @@ struct FaultEstimatorParams {
   /// §11.10). The regressor takes the measured speeds above 1 / (2 pi T) and the motor
   /// model's below it, so a motor that no longer reaches its command (an ESC or motor speed
   /// loss) stays a loss of the command's effectiveness while the model's lag errors do not.
-  Scalar speed_deficit_time_s = Scalar(0.05);
+  Scalar speed_deficit_time_s = Scalar(0.015);
 
   /// The fields outside their range (docs/design.md §10; the estimator refuses then):
   /// - model: coupled or independent.
@@ -259,6 +259,9 @@ struct FaultReport {
   /// (speed_deficit_time_s); below 1 the motor does not reach its command (docs/theory.md
   /// §11.10). 1 without telemetry.
   Vec4<Scalar> speed_ratio = Vec4<Scalar>::Ones();
+  /// With ESC telemetry: the motors' time constants identified from it, as a factor on the
+  /// model's (FaultEstimatorParams::motor_time_constant_up_s, _down_s); 1 without.
+  Scalar motor_lag_scale = Scalar(1);
   std::uint8_t detected = 0u;                       ///< threshold + hysteresis + persistence
   std::uint8_t complete_loss = 0u;                  ///< theta at the top of Theta or speed ~ 0
   std::uint8_t low_confidence = 0u;                 ///< drag part (or theta) below min_confidence
@@ -428,6 +431,8 @@ class FaultEstimator {
     speed_model_.setZero();
     command_prev_.setZero();
     blend_.reset();
+    if (lag_scale_used_ != Scalar(1)) cached_dt_ = Scalar(-1);
+    lag_scale_used_ = Scalar(1);
     started_ = false;
     filters_ready_ = false;
     settle_left_s_ = Scalar(0);
@@ -477,8 +482,14 @@ class FaultEstimator {
     bd2_ = i22 * wn * wn * k;
     const Scalar tu = params_.motor_time_constant_up_s;
     const Scalar td = params_.motor_time_constant_down_s;
-    gain_up_ = tu > Scalar(0) ? Scalar(1) - std::exp(-h / tu) : Scalar(1);
-    gain_down_ = td > Scalar(0) ? Scalar(1) - std::exp(-h / td) : Scalar(1);
+    nominal_gain_up_ = tu > Scalar(0) ? Scalar(1) - std::exp(-h / tu) : Scalar(1);
+    nominal_gain_down_ = td > Scalar(0) ? Scalar(1) - std::exp(-h / td) : Scalar(1);
+    gain_up_ = nominal_gain_up_;
+    gain_down_ = nominal_gain_down_;
+    if (lag_scale_used_ != Scalar(1)) {  // telemetry: the identified lag (docs/theory.md §11.10)
+      gain_up_ = tu > Scalar(0) ? Scalar(1) - std::exp(-h / (tu * lag_scale_used_)) : Scalar(1);
+      gain_down_ = td > Scalar(0) ? Scalar(1) - std::exp(-h / (td * lag_scale_used_)) : Scalar(1);
+    }
     gain_deficit_ = Scalar(1) - std::exp(-h / params_.speed_deficit_time_s);
   }
 
@@ -507,13 +518,21 @@ class FaultEstimator {
         speed_model_(s) += gain * e;
       }
     }
-    command_prev_ = command;
     Vec w = speed_model_.cwiseAbs2();
     if (measured != nullptr) {
-      // docs/theory.md §11.10: the measured speeds above 1 / (2 pi T), the model below.
+      // docs/theory.md §11.10: the measured speeds above 1 / (2 pi T), the model below, and
+      // the model's lag identified from the same speeds.
       w = blend_.blend(measured->cwiseAbs2(), w, gain_deficit_);
       report_.speed_ratio = blend_.ratio(Scalar(0.01) * hover_w_);
+      if (started_) blend_.identify_lag(*measured, command_prev_, report_.speed_ratio, nominal_gain_up_, nominal_gain_down_,
+                                         dt_s);
+      report_.motor_lag_scale = blend_.lag_scale;
+      if (std::abs(blend_.lag_scale - lag_scale_used_) > Scalar(0.01) * lag_scale_used_) {
+        lag_scale_used_ = blend_.lag_scale;
+        cached_dt_ = Scalar(-1);  // the model's gains at the new time constants
+      }
     }
+    command_prev_ = command;
     ChanVec u;
     u.template segment<3>(kChanGyro) = gyro;
     u.template segment<3>(kChanGyroscopic) = gyro.cross(inertia_kgm2_.cwiseProduct(gyro));
@@ -1023,8 +1042,11 @@ class FaultEstimator {
   bool unequal_ = false;
   Scalar ad11_{}, ad12_{}, ad21_{}, ad22_{}, bd1_{}, bd2_{};
   Scalar gain_up_ = Scalar(1);
+  Scalar nominal_gain_up_ = Scalar(1);    // at the configured time constants
+  Scalar nominal_gain_down_ = Scalar(1);
   Scalar gain_deficit_ = Scalar(1);
   detail::SpeedBlend<Scalar> blend_{};  // telemetry (docs/theory.md §11.10)
+  Scalar lag_scale_used_ = Scalar(1);    // factor on the motor time constants in gain_up_, gain_down_
   Scalar gain_down_ = Scalar(1);
   Status status_ = Status::ok;
   bool started_ = false;

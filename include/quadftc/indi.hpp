@@ -15,8 +15,9 @@
 /// - Inner loop (the increment): tau = G_tau Omega_bar_f + J (nu - omega_dot_f), where
 ///   omega_dot_f is the derivative state of a second-order low-pass of the gyro and
 ///   Omega_bar_f is the SAME low-pass applied to the actuator state (squared speeds, from a
-///   first-order rotor-speed model driven by the applied squared speeds, or measured speeds
-///   when given). G_tau = rows 1..3 of the effectiveness G used to allocate.
+///   first-order rotor-speed model driven by the applied squared speeds, or, with telemetry,
+///   the blend of measured and modelled speeds of docs/theory.md §11.10). G_tau = rows 1..3
+///   of the effectiveness G used to allocate.
 /// - Rotor inertia (J_r > 0): the yaw increment also balances the rotor reaction torque
 ///   J_r sum_s sigma_s Omega_dot_s (docs/theory.md section 9, "Rotor inertia").
 /// - Low-pass: y'' = w_f^2 (u - y) - 2 zeta_f w_f y', discretised with backward Euler
@@ -210,9 +211,12 @@ class IndiAttitude {
     if (refused_) return Status::bad_params;
     if (!(dt_s > Scalar(0) && dt_s <= max_dt_s())) return Status::bad_dt;
     Status st = Status::ok;
-    if (dt_s != gain_dt_s_) {
+    const bool new_lag = std::abs(blend_.lag_scale - lag_scale_used_) > Scalar(0.01) * lag_scale_used_;
+    if (dt_s != gain_dt_s_ || new_lag) {
       gain_dt_s_ = dt_s;
-      motor_gain_ = Scalar(1) - std::exp(-dt_s / motor_tau_s_);
+      lag_scale_used_ = blend_.lag_scale;  // 1 until telemetry identifies the lag (§11.10)
+      nominal_motor_gain_ = Scalar(1) - std::exp(-dt_s / motor_tau_s_);
+      motor_gain_ = Scalar(1) - std::exp(-dt_s / (motor_tau_s_ * lag_scale_used_));
       blend_gain_ = Scalar(1) - std::exp(-dt_s / speed_deficit_time_s_);
     }
     for (int s = 0; s < 4; ++s) {
@@ -221,7 +225,8 @@ class IndiAttitude {
         st |= Status::bad_command;
         continue;
       }
-      speed_(s) += motor_gain_ * (std::sqrt(v) - speed_(s));
+      held_command_(s) = std::sqrt(v);
+      speed_(s) += motor_gain_ * (held_command_(s) - speed_(s));
     }
     dt_s_ = dt_s;
     if (rate_rho_ > Scalar(0) || rate_kappa_ > Scalar(0)) st |= update_estimates();
@@ -305,6 +310,8 @@ class IndiAttitude {
     law_.reset();
     estimator_.reset();
     blend_.reset();
+    if (lag_scale_used_ != Scalar(1)) gain_dt_s_ = Scalar(-1);  // gains back at the configured lag
+    lag_scale_used_ = Scalar(1);
     has_measured_ = false;
     initialised_ = false;
     G_ = base_;
@@ -312,7 +319,9 @@ class IndiAttitude {
     theta_kappa_ = theta_kappa_set_;
     const Scalar lift = G_.row(0).sum();
     const Scalar hover_sq = lift > Scalar(0) ? law_.mass_kg() * law_.gravity_mps2() / lift : Scalar(0);
-    speed_ = Vec4S::Constant(std::sqrt(clamp(hover_sq, Scalar(0), max_omega_sq())));
+    hover_w_ = clamp(hover_sq, Scalar(0), max_omega_sq());
+    speed_ = Vec4S::Constant(std::sqrt(hover_w_));
+    held_command_ = speed_;
     nu_.setZero();
     gyro_.initialise(Vec3<Scalar>::Zero());
     actuator_.initialise(speed_.cwiseAbs2());
@@ -355,7 +364,13 @@ class IndiAttitude {
   void update_filters(const Vec3<Scalar>& w) noexcept {
     Vec4S u = speed_.cwiseAbs2();
     if (has_measured_) {
+      // docs/theory.md §11.10: measured above 1 / (2 pi T), the model below; the model's lag
+      // identified from the same speeds (used from the next adapt()).
       u = blend_.blend(measured_w_, u, blend_gain_);
+      if (initialised_) {
+        blend_.identify_lag(measured_w_.cwiseSqrt(), held_command_, blend_.ratio(Scalar(0.01) * hover_w_),
+                            nominal_motor_gain_, nominal_motor_gain_, dt_s_);
+      }
       has_measured_ = false;
     }
     gyro_derivative_prev_ = gyro_.derivative;
@@ -386,7 +401,8 @@ class IndiAttitude {
       kappa_sum += std::abs(G_(3, s));
     }
     const Scalar jc = rotor_inertia_kgm2_ * speed_unit_rad_s_;
-    const Scalar denom = Scalar(2) * (speed_sum / Scalar(4)) * motor_tau_s_ * (kappa_sum / Scalar(4));
+    const Scalar denom =
+        Scalar(2) * (speed_sum / Scalar(4)) * motor_tau_s_ * lag_scale_used_ * (kappa_sum / Scalar(4));
     const Scalar gamma = denom > Scalar(0) ? jc / denom : Scalar(0);
     const Scalar reaction_nm = jc * rate_sum;
     return G_.row(3).dot(actuator_.value) + (increment_z + reaction_nm) / (Scalar(1) + gamma);
@@ -448,6 +464,7 @@ class IndiAttitude {
   Vec4S yaw_sign_;
   Vec4S speed_;
   Vec4S measured_w_ = Vec4S::Zero();  // telemetry for the next filter step
+  Vec4S held_command_ = Vec4S::Zero();  // speeds commanded by the last adapt()
   detail::SpeedBlend<Scalar> blend_{};  // docs/theory.md §11.10
   Vec4S theta_rho_ = Vec4S::Zero();
   Vec4S theta_kappa_ = Vec4S::Zero();
@@ -471,6 +488,9 @@ class IndiAttitude {
   Scalar gain_dt_s_ = Scalar(-1);
   Scalar motor_gain_ = Scalar(0);
   Scalar blend_gain_ = Scalar(0);
+  Scalar nominal_motor_gain_ = Scalar(0);  // at motor_time_constant_s
+  Scalar lag_scale_used_ = Scalar(1);      // factor on motor_time_constant_s in motor_gain_
+  Scalar hover_w_ = Scalar(0);             // healthy hover squared speed of G at reset()
   bool has_measured_ = false;
   bool initialised_ = false;
   bool refused_ = false;

@@ -119,7 +119,7 @@ template <typename Scalar>
   g.motor_time_constant_s = Scalar(0.02);
   g.rotor_inertia_kgm2 = Scalar(0);                // yaw term off
   g.speed_unit_rad_s = Scalar(0.10471975511965976);  // 1 rpm = 2 pi / 60 rad/s
-  g.speed_deficit_time_s = Scalar(0.05);             // docs/theory.md §11.10
+  g.speed_deficit_time_s = Scalar(0.015);             // docs/theory.md §11.10
   return g;
 }
 

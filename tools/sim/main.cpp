@@ -371,6 +371,7 @@ int run(const Options& o, const Resolved<S>& rv, Controller controller) {
     f["confidence"] = vec4(fr.confidence);
     f["confidence_drag"] = vec4(fr.confidence_drag);
     f["speed_ratio"] = vec4(fr.speed_ratio);
+    f["motor_lag_scale"] = num(static_cast<double>(fr.motor_lag_scale));
     f["detected"] = bits4(fr.detected);
     f["detect_time_s"] = times4(fr.detect_time_s);
     f["complete_loss"] = bits4(fr.complete_loss);
