@@ -254,8 +254,9 @@ class AttitudeLoop {
       }
     }
     if constexpr (detail::has_measured_actuator<Controller, Scalar>::value) {
-      // The speeds the rotors have now replace the law's rotor model before its increment
-      // (docs/theory.md §9, assumption 2); a speed beyond the model's range keeps the model.
+      // The speeds the rotors have now, blended with the law's rotor model, before its
+      // increment (docs/theory.md §9 assumption 2, §11.10); a speed beyond the model's range
+      // keeps the model.
       if (rotor_speed != nullptr && controller_.set_measured_omega_sq(rotor_speed->cwiseAbs2()) != Status::ok) {
         filter_status |= Status::bad_state;
       }

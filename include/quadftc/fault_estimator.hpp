@@ -134,7 +134,8 @@ struct FaultEstimatorParams {
   /// With measured speeds: time constant [s] of the complementary split (docs/theory.md
   /// §11.10). The regressor takes the measured speeds above 1 / (2 pi T) and the motor
   /// model's below it, so a motor that no longer reaches its command (an ESC or motor speed
-  /// loss) stays a loss of the command's effectiveness while the model's lag errors do not.
+  /// loss) stays a loss of the command's effectiveness; the model's lag is identified from
+  /// the same speeds (FaultReport::motor_lag_scale).
   Scalar speed_deficit_time_s = Scalar(0.015);
 
   /// The fields outside their range (docs/design.md §10; the estimator refuses then):
