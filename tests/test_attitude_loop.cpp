@@ -337,7 +337,10 @@ void check_telemetry_reaches_the_estimator(Loop& loop) {
     const S before = est.report().time_s;
     for (int i = 0; i < 500; ++i) {
       r = loop.step_measured(imu, broken, sp, S(1e-3));
-      ASSERT_TRUE(quadftc::has(r.status, Status::bad_state)) << i;
+      // A reply that did not arrive: that rotor's model stands in, the others stay measured.
+      ASSERT_TRUE(quadftc::has(r.status, Status::telemetry_missing)) << i;
+      ASSERT_FALSE(quadftc::has(r.status, Status::bad_state | Status::estimator_held)) << i;
+      ASSERT_EQ(est.report().telemetry_missing, 0b0100u) << i;
       ASSERT_TRUE(quadftc::all_finite(r.omega_sq)) << i;
     }
     EXPECT_NEAR(est.report().time_s - before, S(0.5), S(1e-3));
@@ -399,11 +402,12 @@ TYPED_TEST(AttitudeLoopTest, RotorSpeedTelemetryIsTheIndiActuatorState) {
   const Vec4<S> model_w = measured.controller().actuator_omega_sq();
   const Vec4<S> filtered = measured.controller().actuator_filter().value;
   EXPECT_LT((filtered - model_w).norm(), S(0.02) * (speed_sq - model_w).norm());
-  // A broken sample: bad_state, everything finite.
+  // A reply that did not arrive: telemetry_missing, everything finite.
   Vec4<S> broken = speed;
   broken(1) = std::numeric_limits<S>::quiet_NaN();
   r = measured.step_measured(imu, broken, sp, dt);
-  EXPECT_TRUE(quadftc::has(r.status, Status::bad_state));
+  EXPECT_TRUE(quadftc::has(r.status, Status::telemetry_missing));
+  EXPECT_FALSE(quadftc::has(r.status, Status::bad_state));
   EXPECT_TRUE(quadftc::all_finite(r.omega_sq));
   EXPECT_TRUE(quadftc::all_finite(measured.controller().actuator_filter().value));
 }

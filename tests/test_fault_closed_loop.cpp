@@ -46,6 +46,7 @@ struct Extras {
   bool altitude = false;   // the campaign's altitude hold
   sim::FaultSite site = sim::FaultSite::rotor;
   S blend_time_s = S(0);  // > 0: FaultEstimatorParams::speed_deficit_time_s (docs/theory.md §11.10)
+  sim::TelemetryParams<S> telemetry_model{};  // SimConfig::telemetry (ideal by default)
 };
 
 Outcome fly(int rotor, S alpha, S mass_factor, quadftc::AdaptationMethod method, S duration_s = S(7),
@@ -61,12 +62,14 @@ Outcome fly(int rotor, S alpha, S mass_factor, quadftc::AdaptationMethod method,
     cfg.mismatch.motor_time_constant_down_s = extras.motor_tau_s;
   }
   cfg.esc_telemetry = extras.telemetry;
+  cfg.telemetry = extras.telemetry_model;
   cfg.altitude_loop = extras.altitude;
   cfg.fault_site = extras.site;
   const quadftc::VehicleParams<S> v = quadftc::presets::paper_testbed<S>();
   quadftc::AdaptiveOptions<S> ao;
   ao.method = method;
   if (extras.blend_time_s > S(0)) ao.estimator.speed_deficit_time_s = extras.blend_time_s;
+  ao.estimator.telemetry_delay_steps = extras.telemetry_model.delay_steps;  // the delay the firmware knows
   ao.saturation = method == quadftc::AdaptationMethod::gradient ? quadftc::SaturationPolicy::freeze_saturated
                                                                  : quadftc::SaturationPolicy::prediction_only;
   const quadftc::AdaptiveFtc<S> ftc(v, quadftc::presets::tuned_gains<S>(), quadftc::presets::tuned_adaptation<S>(),
@@ -329,6 +332,19 @@ TEST(FaultClosedLoop, RotorSpeedTelemetryRemovesTheMotorLagError) {
 // law would allocate to a rotor that cannot follow. The blend keeps the command's
 // effectiveness: the fault is estimated and detected, the report's speed ratio says where it
 // is (0.8 on rotor 1, 1 elsewhere), and the matched motors' lag is identified as such.
+// Rotor 1's motor at sqrt(0.8) of its command, with telemetry: estimated within 0.03 in
+// 0.5 s, detected within 0.1 s, no healthy rotor above 0.03 or detected, the speed ratio 0.8
+// on rotor 1 alone, and the matched motors' lag left at 1.
+void expect_motor_fault_named(const Outcome& o) {
+  EXPECT_LE(o.within_s, S(0.5));
+  EXPECT_LE(o.detect_s, S(0.1));
+  EXPECT_LE(o.max_healthy, S(0.03));
+  EXPECT_EQ(o.false_detections, 0);
+  EXPECT_NEAR(o.speed_ratio(0), S(0.8), S(0.02));
+  for (int s = 1; s < 4; ++s) EXPECT_NEAR(o.speed_ratio(s), S(1), S(0.02)) << s;
+  EXPECT_NEAR(o.lag_scale, S(1), S(0.1));
+}
+
 TEST(FaultClosedLoop, MotorSpeedLossWithTelemetryIsStillAFault) {
   const auto composite = quadftc::AdaptationMethod::composite;
   Extras blended{S(0), true, true};
@@ -342,14 +358,54 @@ TEST(FaultClosedLoop, MotorSpeedLossWithTelemetryIsStillAFault) {
               b.within_s, m.within_s, b.detect_s, m.detect_s, b.final_theta, m.final_theta, b.speed_ratio(0),
               b.speed_ratio(1), b.speed_ratio(2), b.speed_ratio(3), b.lag_scale);
   EXPECT_TRUE(b.finite && m.finite);
-  EXPECT_LE(b.within_s, S(0.5));
-  EXPECT_LE(b.detect_s, S(0.1));
-  EXPECT_LE(b.max_healthy, S(0.03));
-  EXPECT_EQ(b.false_detections, 0);
-  EXPECT_NEAR(b.speed_ratio(0), S(0.8), S(0.02));
-  for (int s = 1; s < 4; ++s) EXPECT_NEAR(b.speed_ratio(s), S(1), S(0.02)) << s;
-  EXPECT_NEAR(b.lag_scale, S(1), S(0.1));
+  expect_motor_fault_named(b);
   EXPECT_LT(m.final_theta, S(0.1));  // telemetry alone: the speed loss is not seen as a fault
+}
+
+// docs/theory.md §11.10, "Telemetry as it arrives": the two telemetry cases above with the
+// speeds as bidirectional DShot delivers them (the period in whole microseconds in a 9-bit
+// mantissa, 7 pole pairs), read one control period late (the estimator told so), and 5 % of
+// the replies lost.
+TEST(FaultClosedLoop, DshotTelemetryWithDelayAndLossesKeepsTheFaultAndTheLag) {
+  const auto composite = quadftc::AdaptationMethod::composite;
+  sim::TelemetryParams<S> real;
+  real.dshot = true;
+  real.pole_pairs = 7;
+  real.delay_steps = 1;
+  real.drop_probability = S(0.05);
+  Extras motor{S(0), true, true};
+  motor.site = sim::FaultSite::motor;
+  motor.telemetry_model = real;
+  sim::TelemetryParams<S> late = real;  // delay and losses at the ideal resolution
+  late.dshot = false;
+  Extras lag{S(0.05), true, true};
+  lag.telemetry_model = late;
+  Extras lag_quantised = lag;
+  lag_quantised.telemetry_model = real;
+  const Outcome m = fly(0, S(0.8), S(1), composite, S(8), motor);
+  const Outcome l = fly(0, S(0.8), S(1), composite, S(9), lag);
+  const Outcome q = fly(0, S(0.8), S(1), composite, S(9), lag_quantised);
+  std::printf("DShot telemetry, 1 step late, 5 %% lost: motor at 0.8: within 0.03 after %.3f s, detect %.3f s, max"
+              " healthy %.4f, false %d, speed ratio (%.3f, %.3f, %.3f, %.3f), lag factor %.3f\n",
+              m.within_s, m.detect_s, m.max_healthy, m.false_detections, m.speed_ratio(0), m.speed_ratio(1),
+              m.speed_ratio(2), m.speed_ratio(3), m.lag_scale);
+  std::printf("plant motor lag 50 ms, 1 step late, 5 %% lost: max healthy %.4f / %.4f, false %d / %d, within 0.03"
+              " after %.3f / %.3f s, detect %.3f / %.3f s, lag factor %.2f / %.2f (exact speeds / DShot)\n",
+              l.max_healthy, q.max_healthy, l.false_detections, q.false_detections, l.within_s, q.within_s,
+              l.detect_s, q.detect_s, l.lag_scale, q.lag_scale);
+  EXPECT_TRUE(m.finite && l.finite && q.finite);
+  // The motor fault as with ideal telemetry (MotorSpeedLossWithTelemetryIsStillAFault), and
+  // matched motors not taken for slow ones: neither the quantisation nor the delay is lag.
+  expect_motor_fault_named(m);
+  // The slow motors with late and lost replies: as RotorSpeedTelemetryRemovesTheMotorLagError,
+  // the lag found between the truth's 2 (down) and 4 (up). With the DShot resolution it is not
+  // found in this hover flight (printed, docs/theory.md §11.10).
+  EXPECT_EQ(l.false_detections, 0);
+  EXPECT_LE(l.within_s, S(0.5));
+  EXPECT_LE(l.detect_s, S(0.1));
+  EXPECT_LE(l.max_healthy, S(0.05));
+  EXPECT_GT(l.lag_scale, S(2));
+  EXPECT_LT(l.lag_scale, S(4));
 }
 
 // docs/theory.md §11.8: no fault, the campaign's altitude hold, 6 s, with the IMU noise of the

@@ -269,7 +269,6 @@ TYPED_TEST(FaultEstimatorTest, BadInputHoldsState) {
   EXPECT_EQ(est.update(Vec3<S>(nan, S(0), S(0)), f, w, S(1e-3)), Status::estimator_held);
   EXPECT_EQ(est.update(Vec3<S>::Zero(), Vec3<S>(S(0), inf, S(0)), w, S(1e-3)), Status::estimator_held);
   EXPECT_EQ(est.update(Vec3<S>::Zero(), f, Vec4<S>(nan, S(1), S(1), S(1)), S(1e-3)), Status::estimator_held);
-  EXPECT_EQ(est.update_measured(Vec3<S>::Zero(), f, w, Vec4<S>::Constant(nan), S(1e-3)), Status::estimator_held);
   EXPECT_EQ(est.update(Vec3<S>::Zero(), f, w, S(0)), Status::bad_dt);
   EXPECT_EQ(est.update(Vec3<S>::Zero(), f, w, S(-1e-3)), Status::bad_dt);
   EXPECT_EQ(est.update(Vec3<S>::Zero(), f, w, nan), Status::bad_dt);
@@ -279,6 +278,16 @@ TYPED_TEST(FaultEstimatorTest, BadInputHoldsState) {
   const auto& r = est.report();
   EXPECT_TRUE(quadftc::all_finite(r.theta) && quadftc::all_finite(r.confidence) && std::isfinite(r.thrust_scale) &&
               quadftc::all_finite(r.torque_bias_nm) && quadftc::all_finite(r.detect_time_s));
+  // Telemetry replies that did not arrive (NaN, negative) are no bad input: the motor model
+  // stands in for those rotors, the update runs, and the report names them.
+  const S t_before = est.report().time_s;
+  EXPECT_EQ(est.update_measured(Vec3<S>::Zero(), f, w, Vec4<S>::Constant(nan), S(1e-3)), Status::telemetry_missing);
+  EXPECT_EQ(est.report().telemetry_missing, 0xFu);
+  EXPECT_NEAR(est.report().time_s - t_before, S(1e-3), S(1e-6));
+  EXPECT_EQ(est.update_measured(Vec3<S>::Zero(), f, w, Vec4<S>(S(-1), S(100), S(100), S(100)), S(1e-3)),
+            Status::telemetry_missing);
+  EXPECT_EQ(est.report().telemetry_missing, 0x1u);
+  EXPECT_TRUE(quadftc::all_finite(est.parameters()) && quadftc::all_finite(est.filtered_omega_sq()));
   // Huge but finite speeds: outputs stay finite and in the box.
   (void)est.update(Vec3<S>::Zero(), f, Vec4<S>::Constant(S(1e30)), S(1e-3));
   (void)est.update(Vec3<S>::Zero(), f, Vec4<S>::Constant(S(0)), S(1e-3));
@@ -382,6 +391,9 @@ TYPED_TEST(FaultEstimatorTest, EveryInvalidFieldIsNamedAndRefused) {
       {F::noise_adapt_time_s, "noise_adapt_time_s", [](P& p) { p.noise_adapt_time_s = S(-1); }},
       {F::noise_max_scale, "noise_max_scale", [](P& p) { p.noise_max_scale = S(0.5); }},
       {F::noise_max_scale, "noise_max_scale", [](P& p) { p.noise_max_scale = std::numeric_limits<S>::quiet_NaN(); }},
+      {F::speed_deficit_time_s, "speed_deficit_time_s", [](P& p) { p.speed_deficit_time_s = S(0); }},
+      {F::telemetry_delay_steps, "telemetry_delay_steps", [](P& p) { p.telemetry_delay_steps = -1; }},
+      {F::telemetry_delay_steps, "telemetry_delay_steps", [](P& p) { p.telemetry_delay_steps = 5; }},
   };
   // Valid data for every estimator: hover speeds with 10 % less specific force than they
   // model, rotor 2's telemetry at zero, the allocation short in thrust and yaw.

@@ -355,7 +355,11 @@ TYPED_TEST(IndiTest, BadInputGivesFiniteOutputAndStatus) {
   EXPECT_EQ(c.set_effectiveness(g), Status::bad_params);
   EXPECT_TRUE(quadftc::all_finite(c.effectiveness()));
   EXPECT_EQ(c.set_fault_estimate(Vec4<S>::Constant(S(0.95)), Vec4<S>::Zero()), Status::bad_params);
-  EXPECT_EQ(c.set_measured_omega_sq(Vec4<S>(S(1), nan, S(1), S(1))), Status::bad_command);
+  // A reply that did not arrive (NaN, negative) is no bad command: that rotor's model stands in.
+  EXPECT_EQ(c.set_measured_omega_sq(Vec4<S>(S(1), nan, S(1), S(1))), Status::telemetry_missing);
+  EXPECT_EQ(c.set_measured_omega_sq(Vec4<S>(S(1), S(1), S(-1), S(1))), Status::telemetry_missing);
+  EXPECT_EQ(c.set_measured_omega_sq(Vec4<S>(S(1), S(1), S(1), S(1e13))),
+            Status::telemetry_missing | Status::bad_command);
   out = c.compute(VehicleState<S>{Quat<S>::Identity(), Vec3<S>::Zero(), S(0), S(0)}, this->level());
   EXPECT_TRUE(quadftc::all_finite(out.wrench));
 }
@@ -383,6 +387,8 @@ TYPED_TEST(IndiTest, EveryInvalidFieldIsNamedAndRefused) {
       {[](IndiGains<S>& g, S n) { g.speed_unit_rad_s = n; }, IndiGainsField::speed_unit_rad_s},
       {[](IndiGains<S>& g, S) { g.speed_deficit_time_s = S(0); }, IndiGainsField::speed_deficit_time_s},
       {[](IndiGains<S>& g, S n) { g.speed_deficit_time_s = n; }, IndiGainsField::speed_deficit_time_s},
+      {[](IndiGains<S>& g, S) { g.telemetry_delay_steps = -1; }, IndiGainsField::telemetry_delay_steps},
+      {[](IndiGains<S>& g, S) { g.telemetry_delay_steps = 5; }, IndiGainsField::telemetry_delay_steps},
   };
   const VehicleState<S> x{this->tilted(), Vec3<S>(S(0.1), S(0), S(0)), S(0), S(0)};
   for (const GainCase& gc : gain_cases) {

@@ -63,10 +63,14 @@ SECTIONS
    * AdaptiveFtc's rank-one allocation (eq. 15) falls back to only for a lost rotor or a
    * vanishing Sherman-Morrison denominator (docs/allocation.md "Rank-one solve"). Also the
    * gradient-law update of the estimator image's AdaptiveFtc, which that image never runs:
-   * it flies the composite law (AdaptationMethod::automatic), whose update is adapt_general. */
+   * it flies the composite law (AdaptationMethod::automatic), whose update is adapt_general.
+   * And the telemetry blend and lag identification the estimator calls (detail/speed_blend.hpp),
+   * which run only with ESC telemetry. */
   .text_flash_path :
   {
     *(.text._ZN7quadftc14FaultEstimator* .text._ZNK7quadftc14FaultEstimator*)
+    *(.text._ZN7quadftc6detail10SpeedBlend* .text._ZNK7quadftc6detail10SpeedBlend*)
+    *(.text._ZN7quadftc6detail9DelayLine*)
     *(.text._ZN7quadftc11AdaptiveFtcIfLNS_10EstimationE1EE14adapt_gradient*)
     *(.text._ZN5Eigen8internal29general_matrix_vector_product*)
     *(.text._ZNK7quadftc9AllocatorIfE3fit* .text._ZNK7quadftc9AllocatorIfE18allocate_saturated*)

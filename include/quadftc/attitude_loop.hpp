@@ -153,8 +153,9 @@ class AttitudeLoop {
   /// bidirectional DShot eRPM). A controller's fault estimator then takes them instead of its
   /// motor model (FaultEstimator::update_measured; docs/theory.md §11.9), and an INDI law
   /// takes them as its actuator state (IndiAttitude::set_measured_omega_sq; docs/theory.md §9);
-  /// a controller with neither ignores them. A non-finite or negative speed: this sample uses
-  /// the models, bad_state is raised.
+  /// a controller with neither ignores them. A rotor whose reply did not arrive is given as a
+  /// negative speed (kNoRotorSpeed, esc_telemetry.hpp) or NaN: for that rotor this sample uses
+  /// the model, and Status::telemetry_missing is raised (docs/theory.md §11.10).
   template <class StageHook = NoStageHook>
   [[nodiscard]] StepResult<Scalar> step_measured(const ImuSample<Scalar>& imu, const Vec4<Scalar>& rotor_speed,
                                                  const Setpoint<Scalar>& setpoint, Scalar dt_s,
@@ -243,22 +244,20 @@ class AttitudeLoop {
                                  : filter_.update_imu(imu.gyro_rad_s, gravity_accel, dt_s);
     hook(Stage::filter);
     const VehicleState<Scalar> state{filter_.attitude(), imu.gyro_rad_s, position_z_m, velocity_z_mps};
-    const Vec4<Scalar>* rotor_speed = nullptr;  // telemetry: for a fault estimator or INDI's actuator state
-    if constexpr (detail::reads_rotor_speed_v<Controller, Scalar>) {
-      if (telemetry != nullptr) {
-        if (all_finite(*telemetry) && (telemetry->array() >= Scalar(0)).all()) {
-          rotor_speed = telemetry;
-        } else {
-          filter_status |= Status::bad_state;
-        }
-      }
-    }
+    // Telemetry for a fault estimator or INDI's actuator state. A rotor whose reply did not
+    // arrive (negative or non-finite) has its model stand in (docs/theory.md §11.10).
+    const Vec4<Scalar>* rotor_speed = nullptr;
+    if constexpr (detail::reads_rotor_speed_v<Controller, Scalar>) rotor_speed = telemetry;
     if constexpr (detail::has_measured_actuator<Controller, Scalar>::value) {
       // The speeds the rotors have now, blended with the law's rotor model, before its
-      // increment (docs/theory.md §9 assumption 2, §11.10); a speed beyond the model's range
-      // keeps the model.
-      if (rotor_speed != nullptr && controller_.set_measured_omega_sq(rotor_speed->cwiseAbs2()) != Status::ok) {
-        filter_status |= Status::bad_state;
+      // increment (docs/theory.md §9 assumption 2, §11.10).
+      if (rotor_speed != nullptr) {
+        Vec4<Scalar> w;
+        for (int s = 0; s < 4; ++s) {
+          const Scalar v = (*rotor_speed)(s);
+          w(s) = v >= Scalar(0) ? v * v : Scalar(-1);  // NaN: not >= 0
+        }
+        filter_status |= controller_.set_measured_omega_sq(w);
       }
     }
     StepResult<Scalar> r = run(state, setpoint, dt_s, true, hook, &imu.accel_mps2, rotor_speed);

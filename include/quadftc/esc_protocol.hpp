@@ -80,6 +80,9 @@ struct DshotEscParams {
   Scalar offset = Scalar(0);         ///< throttle value at 0 rpm
   Scalar timer_clock_hz = Scalar(0);
   bool telemetry = false;  ///< set the telemetry-request bit in every frame
+  /// Bidirectional DShot: inverted checksums (dshot_frame()); the ESC answers each frame with
+  /// its speed (esc_telemetry.hpp). The timer channel's polarity must be inverted too.
+  bool bidirectional = false;
 };
 
 /// slope, offset spreading [0, speed_full_rpm] over [lo, hi] (lo at 0 rpm, hi at full).
@@ -122,7 +125,7 @@ template <typename Scalar>
 [[nodiscard]] constexpr DshotEscParams<Scalar> dshot(EscProtocol protocol, Scalar timer_clock_hz,
                                                      Scalar speed_full_rpm) noexcept {
   const LinearCalibration<Scalar> c = linear_calibration(Scalar(48), Scalar(2047), speed_full_rpm);
-  return DshotEscParams<Scalar>{protocol, c.slope, c.offset, timer_clock_hz, false};
+  return DshotEscParams<Scalar>{protocol, c.slope, c.offset, timer_clock_hz, false, false};
 }
 
 }  // namespace esc_presets
@@ -195,10 +198,13 @@ template <typename Scalar>
 }
 
 /// The 16-bit DShot frame of an 11-bit value (0 stop, 1-47 commands, 48-2047 throttle;
-/// higher bits are dropped) and the telemetry-request bit.
-[[nodiscard]] constexpr std::uint16_t dshot_frame(std::uint16_t value, bool telemetry) noexcept {
+/// higher bits are dropped) and the telemetry-request bit. bidirectional: the checksum
+/// inverted, which tells the ESC to answer every frame with its speed on the same wire
+/// (esc_telemetry.hpp); the timer then sends the frame inverted (idle high).
+[[nodiscard]] constexpr std::uint16_t dshot_frame(std::uint16_t value, bool telemetry,
+                                                  bool bidirectional = false) noexcept {
   const unsigned v = ((static_cast<unsigned>(value) & 0x7FFu) << 1u) | (telemetry ? 1u : 0u);
-  const unsigned crc = (v ^ (v >> 4u) ^ (v >> 8u)) & 0xFu;
+  const unsigned crc = (v ^ (v >> 4u) ^ (v >> 8u) ^ (bidirectional ? 0xFu : 0u)) & 0xFu;
   return static_cast<std::uint16_t>((v << 4u) | crc);
 }
 
@@ -307,8 +313,8 @@ class DshotEsc {
   [[nodiscard]] std::uint32_t one_ticks() const noexcept { return one_ticks_; }
   [[nodiscard]] std::uint32_t zero_ticks() const noexcept { return zero_ticks_; }
 
-  /// Motor stop: value 0 (telemetry bit clear), frame 0x0000.
-  [[nodiscard]] Word stop() const noexcept { return dshot_frame(0u, false); }
+  /// Motor stop: value 0 (telemetry bit clear), frame 0x0000 (0x000F bidirectional).
+  [[nodiscard]] Word stop() const noexcept { return dshot_frame(0u, false, p_.bidirectional); }
 
   /// Armed throttle value in [48, 2047]; NaN -> 48.
   [[nodiscard]] std::uint16_t throttle(Scalar speed_rpm, Status* status = nullptr) const noexcept {
@@ -334,7 +340,7 @@ class DshotEsc {
       if (status != nullptr) *status |= Status::bad_params;
       return 0u;
     }
-    return dshot_frame(throttle(speed_rpm, status), p_.telemetry);
+    return dshot_frame(throttle(speed_rpm, status), p_.telemetry, p_.bidirectional);
   }
 
   /// The DMA buffer of N frames (Word values, low 16 bits used), MSB first, then the reset

@@ -82,6 +82,7 @@ enum class FaultEstimatorField : std::uint32_t {
   noise_adapt_time_s = 1u << 28,
   noise_max_scale = 1u << 29,
   speed_deficit_time_s = 1u << 30,
+  telemetry_delay_steps = 1u << 31,
 };
 namespace detail {
 template <>
@@ -137,6 +138,11 @@ struct FaultEstimatorParams {
   /// loss) stays a loss of the command's effectiveness; the model's lag is identified from
   /// the same speeds (FaultReport::motor_lag_scale).
   Scalar speed_deficit_time_s = Scalar(0.015);
+  /// With measured speeds: update steps between a rotor's speed and the reply that carries it
+  /// (bidirectional DShot: the reply to one step's frame is read at the next, 1), 0-4. The
+  /// model and the command are compared with the replies that many steps late (docs/theory.md
+  /// §11.10, "Telemetry as it arrives").
+  int telemetry_delay_steps = 0;
 
   /// The fields outside their range (docs/design.md §10; the estimator refuses then):
   /// - model: coupled or independent.
@@ -156,7 +162,7 @@ struct FaultEstimatorParams {
   ///   releasable fault.
   /// - min_confidence in [0, 1], loss_theta_fraction in (0, 1], loss_speed_fraction in [0, 1).
   /// - unequal_threshold finite and > 0 (theta_max or more: the isolation never runs).
-  /// - speed_deficit_time_s finite and > 0.
+  /// - speed_deficit_time_s finite and > 0; telemetry_delay_steps in [0, 4].
   /// - noise_adapt_time_s finite and >= 0; noise_max_scale finite and >= 1.
   [[nodiscard]] constexpr FaultEstimatorField validate() const noexcept {
     using detail::flag_unless;
@@ -201,6 +207,8 @@ struct FaultEstimatorParams {
     e |= flag_unless(is_non_negative(noise_adapt_time_s), F::noise_adapt_time_s);
     e |= flag_unless(is_positive(noise_max_scale) && noise_max_scale >= Scalar(1), F::noise_max_scale);
     e |= flag_unless(is_positive(speed_deficit_time_s), F::speed_deficit_time_s);
+    e |= flag_unless(telemetry_delay_steps >= 0 && telemetry_delay_steps <= detail::SpeedBlend<Scalar>::kMaxDelaySteps,
+                     F::telemetry_delay_steps);
     return e;
   }
 };
@@ -241,6 +249,7 @@ struct FaultEstimatorParams {
     case F::noise_adapt_time_s: return "noise_adapt_time_s";
     case F::noise_max_scale: return "noise_max_scale";
     case F::speed_deficit_time_s: return "speed_deficit_time_s";
+    case F::telemetry_delay_steps: return "telemetry_delay_steps";
     default: return "none";
   }
 }
@@ -263,6 +272,9 @@ struct FaultReport {
   /// With ESC telemetry: the motors' time constants identified from it, as a factor on the
   /// model's (FaultEstimatorParams::motor_time_constant_up_s, _down_s); 1 without.
   Scalar motor_lag_scale = Scalar(1);
+  /// With ESC telemetry: rotors whose reply did not arrive in the last update (a negative or
+  /// non-finite measured speed); the model stood in for them.
+  std::uint8_t telemetry_missing = 0u;
   std::uint8_t detected = 0u;                       ///< threshold + hysteresis + persistence
   std::uint8_t complete_loss = 0u;                  ///< theta at the top of Theta or speed ~ 0
   std::uint8_t low_confidence = 0u;                 ///< drag part (or theta) below min_confidence
@@ -306,6 +318,7 @@ class FaultEstimator {
       hover_w_ = Scalar(0);
     } else {
       set_model(vehicle);
+      blend_.delay_steps = params.telemetry_delay_steps;
     }
     // Thrust and yaw columns of M^-1: the directions of theta the roll and pitch rows do not
     // see (docs/theory.md §11.7). A singular mixer leaves them zero: no isolation.
@@ -498,10 +511,11 @@ class FaultEstimator {
                      Scalar dt_s, Status allocation_status) noexcept {
     if (refused()) return Status::bad_params;
     if (!(dt_s > Scalar(0) && dt_s <= params_.max_dt_s)) return Status::bad_dt;  // NaN fails too
-    if (!all_finite(gyro) || !all_finite(force) || !all_finite(applied) ||
-        (measured != nullptr && !all_finite(*measured))) {
-      return Status::estimator_held;
-    }
+    if (!all_finite(gyro) || !all_finite(force) || !all_finite(applied)) return Status::estimator_held;
+    // Telemetry: a rotor whose reply did not arrive (negative or non-finite) has the model's
+    // speed this step (docs/theory.md §11.10, "Missing replies").
+    const std::uint8_t sampled = measured != nullptr ? detail::sampled_rotors(*measured) : std::uint8_t{0u};
+    report_.telemetry_missing = measured != nullptr ? static_cast<std::uint8_t>(~sampled & 0xFu) : std::uint8_t{0u};
     cache_filter(dt_s);
     Vec command;
     for (int s = 0; s < 4; ++s) command(s) = std::sqrt(applied(s) > Scalar(0) ? applied(s) : Scalar(0));
@@ -520,19 +534,7 @@ class FaultEstimator {
       }
     }
     Vec w = speed_model_.cwiseAbs2();
-    if (measured != nullptr) {
-      // docs/theory.md §11.10: the measured speeds above 1 / (2 pi T), the model below, and
-      // the model's lag identified from the same speeds.
-      w = blend_.blend(measured->cwiseAbs2(), w, gain_deficit_);
-      report_.speed_ratio = blend_.ratio(Scalar(0.01) * hover_w_);
-      if (started_) blend_.identify_lag(*measured, command_prev_, report_.speed_ratio, nominal_gain_up_, nominal_gain_down_,
-                                         dt_s);
-      report_.motor_lag_scale = blend_.lag_scale;
-      if (std::abs(blend_.lag_scale - lag_scale_used_) > Scalar(0.01) * lag_scale_used_) {
-        lag_scale_used_ = blend_.lag_scale;
-        cached_dt_ = Scalar(-1);  // the model's gains at the new time constants
-      }
-    }
+    if (measured != nullptr) w = use_telemetry(*measured, sampled, w, dt_s);
     command_prev_ = command;
     ChanVec u;
     u.template segment<3>(kChanGyro) = gyro;
@@ -567,10 +569,10 @@ class FaultEstimator {
       estimate(dt_s);
     }
     report_.time_s += dt_s;
-    detect(measured, dt_s);
+    detect(measured, sampled, dt_s);
     report_.authority_exceeded = has(allocation_status, Status::thrust_reduced | Status::roll_pitch_reduced);
     report_.yaw_limited = has(allocation_status, Status::yaw_reduced);
-    return Status::ok;
+    return report_.telemetry_missing != 0u ? Status::telemetry_missing : Status::ok;
   }
 
   // Scalar measurement y = h + H^T (p_true - p) + noise with variance r: one EKF row update
@@ -987,7 +989,26 @@ class FaultEstimator {
     return true;
   }
 
-  void detect(const Vec* measured, Scalar dt_s) noexcept {
+  // docs/theory.md §11.10: the squared speeds for the regressor, the measured ones above
+  // 1 / (2 pi T) and the model's (w) below, and the model's lag identified from the same
+  // speeds. Out of line: it runs only with telemetry (the firmware's linker script keeps it
+  // out of ITCM, firmware/stm32f722/stm32f722.ld).
+  QUADFTC_NOINLINE Vec use_telemetry(const Vec& measured, std::uint8_t sampled, const Vec& w, Scalar dt_s) noexcept {
+    const Vec blended = blend_.blend(measured.cwiseAbs2(), sampled, w, gain_deficit_);
+    report_.speed_ratio = blend_.ratio(Scalar(0.01) * hover_w_);
+    if (started_) {
+      blend_.identify_lag(measured, sampled, command_prev_, report_.speed_ratio, nominal_gain_up_, nominal_gain_down_,
+                          dt_s);
+    }
+    report_.motor_lag_scale = blend_.lag_scale;
+    if (std::abs(blend_.lag_scale - lag_scale_used_) > Scalar(0.01) * lag_scale_used_) {
+      lag_scale_used_ = blend_.lag_scale;
+      cached_dt_ = Scalar(-1);  // the model's gains at the new time constants
+    }
+    return blended;
+  }
+
+  void detect(const Vec* measured, std::uint8_t sampled, Scalar dt_s) noexcept {
     fill_report();
     std::uint8_t low = 0u;
     std::uint8_t loss = 0u;
@@ -1006,7 +1027,7 @@ class FaultEstimator {
         report_.detected = static_cast<std::uint8_t>(report_.detected & ~bit);
       }
       bool lost = th >= params_.loss_theta_fraction * params_.theta_max;
-      if (measured != nullptr) {
+      if (measured != nullptr && (sampled & bit) != 0u) {
         const Scalar modelled = speed_model_(s);
         lost = lost || (modelled > Scalar(0) && std::abs((*measured)(s)) < params_.loss_speed_fraction * modelled);
       }

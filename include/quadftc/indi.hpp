@@ -32,6 +32,7 @@
 
 #include "quadftc/backstepping.hpp"
 #include "quadftc/controller.hpp"
+#include "quadftc/detail/compiler.hpp"
 #include "quadftc/detail/law_helpers.hpp"
 #include "quadftc/detail/speed_blend.hpp"
 #include "quadftc/fault_estimator.hpp"
@@ -138,6 +139,7 @@ class IndiAttitude {
     filter_zeta_ = gains.filter_damping;
     motor_tau_s_ = gains.motor_time_constant_s;
     speed_deficit_time_s_ = gains.speed_deficit_time_s;
+    blend_.delay_steps = gains.telemetry_delay_steps;
     rotor_inertia_kgm2_ = gains.rotor_inertia_kgm2;
     speed_unit_rad_s_ = gains.speed_unit_rad_s;
     rate_rho_ = adaptation.rate_rho;
@@ -238,14 +240,23 @@ class IndiAttitude {
   /// model below (T = speed_deficit_time_s). A motor that falls short of its command thus
   /// stays in the actuator state as a loss of the command's effectiveness, and the increment
   /// keeps its integral action. The rotor model itself follows the command only.
-  /// Non-finite or negative values: ignored, bad_command.
+  /// A negative or non-finite entry (kNoRotorSpeed squared by the caller as -1, NaN) says
+  /// that rotor's reply did not arrive: its rotor model stands in this step (docs/theory.md
+  /// §11.10, "Missing replies"), telemetry_missing. An entry above the model's range is treated
+  /// the same way and also raises bad_command.
   [[nodiscard]] Status set_measured_omega_sq(const Vec4S& omega_sq) noexcept {
-    if (!((omega_sq.array() >= Scalar(0)).all() && (omega_sq.array() <= max_omega_sq()).all())) {
-      return Status::bad_command;
+    Status st = Status::ok;
+    measured_sampled_ = 0u;
+    for (int s = 0; s < 4; ++s) {
+      const Scalar v = omega_sq(s);
+      const bool in_range = v >= Scalar(0) && v <= max_omega_sq();  // false for NaN
+      if (v > max_omega_sq()) st |= Status::bad_command;
+      if (in_range) measured_sampled_ = static_cast<std::uint8_t>(measured_sampled_ | (1u << static_cast<unsigned>(s)));
+      measured_w_(s) = in_range ? v : Scalar(0);
     }
-    measured_w_ = omega_sq;
+    if (measured_sampled_ != 0xFu) st |= Status::telemetry_missing;
     has_measured_ = true;
-    return Status::ok;
+    return st;
   }
 
   /// Replace G (e.g. an estimator's B_hat). Non-finite: kept, bad_params returned.
@@ -360,17 +371,23 @@ class IndiAttitude {
     G_ = faulted_effectiveness<Scalar, 4>(mixer_, ones - theta_rho_, ones - theta_kappa_);
   }
 
+  // docs/theory.md §11.10: the measured squared speeds above 1 / (2 pi T), the rotor model's
+  // (u) below; the model's lag identified from the same speeds (used from the next adapt()).
+  // Out of line: it runs only with telemetry.
+  QUADFTC_NOINLINE Vec4S use_telemetry(const Vec4S& u) noexcept {
+    const Vec4S blended = blend_.blend(measured_w_, measured_sampled_, u, blend_gain_);
+    if (initialised_) {
+      blend_.identify_lag(measured_w_.cwiseSqrt(), measured_sampled_, held_command_,
+                          blend_.ratio(Scalar(0.01) * hover_w_), nominal_motor_gain_, nominal_motor_gain_, dt_s_);
+    }
+    return blended;
+  }
+
   // Gyro and actuator state through the same filter (synchronised, Smeur 2016).
   void update_filters(const Vec3<Scalar>& w) noexcept {
     Vec4S u = speed_.cwiseAbs2();
     if (has_measured_) {
-      // docs/theory.md §11.10: measured above 1 / (2 pi T), the model below; the model's lag
-      // identified from the same speeds (used from the next adapt()).
-      u = blend_.blend(measured_w_, u, blend_gain_);
-      if (initialised_) {
-        blend_.identify_lag(measured_w_.cwiseSqrt(), held_command_, blend_.ratio(Scalar(0.01) * hover_w_),
-                            nominal_motor_gain_, nominal_motor_gain_, dt_s_);
-      }
+      u = use_telemetry(u);
       has_measured_ = false;
     }
     gyro_derivative_prev_ = gyro_.derivative;
@@ -492,6 +509,7 @@ class IndiAttitude {
   Scalar lag_scale_used_ = Scalar(1);      // factor on motor_time_constant_s in motor_gain_
   Scalar hover_w_ = Scalar(0);             // healthy hover squared speed of G at reset()
   bool has_measured_ = false;
+  std::uint8_t measured_sampled_ = 0u;  // rotors measured_w_ holds a sample of
   bool initialised_ = false;
   bool refused_ = false;
   Status status_ = Status::ok;

@@ -375,7 +375,7 @@ template <typename E>
 /// Outer loop per body axis i: nu_i = -omega_n_i^2 e_i - 2 zeta_i omega_n_i omega_i,
 /// e = 2 r_e [rad]; inner loop: the increment of Smeur, Chu & de Croon (JGCD 2016).
 /// Fields of IndiGains, for IndiGains::validate().
-enum class IndiGainsField : std::uint8_t {
+enum class IndiGainsField : std::uint16_t {
   none = 0,
   bandwidth_rad_s = 1u << 0,
   damping = 1u << 1,
@@ -385,6 +385,7 @@ enum class IndiGainsField : std::uint8_t {
   rotor_inertia_kgm2 = 1u << 5,
   speed_unit_rad_s = 1u << 6,
   speed_deficit_time_s = 1u << 7,
+  telemetry_delay_steps = 1u << 8,
 };
 namespace detail {
 template <>
@@ -404,10 +405,13 @@ struct IndiGains {
   /// (docs/theory.md §11.10): the model below 1 / (2 pi T), so the increment keeps its
   /// integral action when a motor falls short of its command.
   Scalar speed_deficit_time_s;
+  /// With measured speeds: control steps between a rotor's speed and the reply that carries
+  /// it (bidirectional DShot: 1), 0-4 (docs/theory.md §11.10, "Telemetry as it arrives").
+  int telemetry_delay_steps = 0;
 
   /// bandwidth, damping, speed unit finite and > 0; filter cut-off in [0.01, 1e4] Hz, its
   /// damping in [0.1, 10]; motor time constant in [1e-4, 10] s; J_r in [0, 1] kg m^2;
-  /// speed_deficit_time_s in [1e-3, 100] s.
+  /// speed_deficit_time_s in [1e-3, 100] s; telemetry_delay_steps in [0, 4].
   [[nodiscard]] constexpr IndiGainsField validate() const noexcept {
     using detail::flag_unless;
     const auto positive = [](Scalar x) { return detail::is_positive(x); };
@@ -422,6 +426,7 @@ struct IndiGains {
     e |= flag_unless(detail::is_positive(speed_unit_rad_s), IndiGainsField::speed_unit_rad_s);
     e |= flag_unless(detail::in_range(speed_deficit_time_s, Scalar(1e-3), Scalar(100)),
                      IndiGainsField::speed_deficit_time_s);
+    e |= flag_unless(telemetry_delay_steps >= 0 && telemetry_delay_steps <= 4, IndiGainsField::telemetry_delay_steps);
     return e;
   }
 };

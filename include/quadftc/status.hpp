@@ -48,7 +48,9 @@ enum class Status : std::uint32_t {
   output_clamped = 1u << 16,  ///< a speed or pulse width was clamped to its configured range
   bad_command = 1u << 17,     ///< a non-finite or negative squared speed was replaced by the minimum
   // Fault estimator (fault_estimator.hpp)
-  estimator_held = 1u << 24,  ///< non-finite gyro, specific force or speed: estimator state held
+  estimator_held = 1u << 24,  ///< non-finite gyro, specific force or command: estimator state held
+  /// ESC telemetry: a rotor's reply missing (negative or non-finite speed): the rotor model stood in
+  telemetry_missing = 1u << 25,
 };
 
 constexpr Status operator|(Status a, Status b) noexcept {

@@ -32,6 +32,7 @@
 
 #include "controller_registry.hpp"
 #include "guarded_main.hpp"
+#include "telemetry_options.hpp"
 #include "quadftc/sim/closed_loop.hpp"
 
 namespace {
@@ -64,6 +65,7 @@ struct Case {
   bool aided = false;          // the filter gets the plant's acceleration (SimConfig::aided_attitude)
   bool telemetry = false;      // the estimator gets the plant's rotor speeds (SimConfig::esc_telemetry)
   bool motor_site = false;     // the faults act on the motors (SimConfig::fault_site)
+  quadftc::sim::TelemetryParams<double> telemetry_model{};  // SimConfig::telemetry
 };
 
 // ===== Fault-report adapter: where the per-rotor estimates and detections come from =====
@@ -170,6 +172,10 @@ quadftc::sim::SimConfig<S> config_of(const Case& c) {
   cfg.altitude_loop = c.altitude;
   cfg.aided_attitude = c.aided;
   cfg.esc_telemetry = c.telemetry;
+  cfg.telemetry.dshot = c.telemetry_model.dshot;
+  cfg.telemetry.pole_pairs = c.telemetry_model.pole_pairs;
+  cfg.telemetry.delay_steps = c.telemetry_model.delay_steps;
+  cfg.telemetry.drop_probability = static_cast<S>(c.telemetry_model.drop_probability);
   cfg.fault_site = c.motor_site ? quadftc::sim::FaultSite::motor : quadftc::sim::FaultSite::rotor;
   cfg.mismatch.mass_scale = static_cast<S>(c.mm.mass_scale);
   cfg.mismatch.inertia_scale = c.mm.inertia_scale.cast<S>();
@@ -286,6 +292,7 @@ Record run_case(const Case& c, const std::string& series_path) {
   const auto* row = quadftc::cli::find_controller<S>(c.controller);
   quadftc::cli::ControllerSettings settings;
   settings.altitude = c.altitude;
+  settings.telemetry_delay_steps = c.telemetry ? c.telemetry_model.delay_steps : 0;
   auto law = row->make(settings);
   return std::visit([&](const auto& l) { return fly<S>(c, l, row->estimates, series_path); }, law);
 }
@@ -489,9 +496,10 @@ int run(int argc, char** argv) {
   bool aided = false;
   app.add_flag("--aided-attitude", aided,
                "give every run's filter the plant's true acceleration (an ideal velocity-aided attitude)");
-  bool telemetry = false;
-  app.add_flag("--esc-telemetry", telemetry,
-               "give every run's fault estimator the plant's rotor speeds (ideal ESC telemetry) instead of its motor model");
+  quadftc::cli::TelemetryOptions telemetry;
+  quadftc::cli::add_telemetry_options(app, telemetry,
+                                      "give every run's fault estimator the plant's rotor speeds (ideal ESC telemetry) "
+                                      "instead of its motor model");
   std::string fault_site = "rotor";
   app.add_option("--fault-site", fault_site,
                  "where every run's faults act: rotor (coefficients) or motor (the speed falls short of the command)")
@@ -507,8 +515,9 @@ int run(int argc, char** argv) {
   std::vector<Case> cases = make_grid(grid, controllers);
   for (Case& c : cases) {
     c.aided = aided;
-    c.telemetry = telemetry;
+    c.telemetry = telemetry.enabled;
     c.motor_site = fault_site == "motor";
+    c.telemetry_model = quadftc::cli::telemetry_params<double>(telemetry);
   }
   std::vector<Record> records(cases.size());
   std::atomic<std::size_t> next{0};
@@ -556,7 +565,8 @@ int run(int argc, char** argv) {
   j["recovery_band_deg"] = kRecoveryBand_deg;
   j["detection"] = kDetectionSource;
   j["aided_attitude"] = aided;
-  j["esc_telemetry"] = telemetry;
+  j["esc_telemetry"] = telemetry.enabled;
+  j["telemetry"] = quadftc::cli::telemetry_json(quadftc::cli::telemetry_params<double>(telemetry));
   j["fault_site"] = fault_site;
   j["controllers"] = controllers;
   j["runs"] = nlohmann::ordered_json::array();

@@ -132,10 +132,14 @@ if(QUADFTC_BUILD_TESTS)
     # Rotor 1's motor reaches sqrt(0.8) of its commanded speed (--fault-site motor): with
     # --esc-telemetry the fault report names rotor 1 alone and its speed ratio shows the motor
     # (check_telemetry.py; docs/theory.md section 11.10).
-    foreach(tel telemetry model)
+    # The same with the replies as bidirectional DShot sends them: the DShot resolution, one
+    # step late, 5 % lost (docs/simulation.md, "ESC telemetry as it arrives").
+    foreach(tel telemetry model dshot)
       set(tel_flag "")
       if(tel STREQUAL "telemetry")
         set(tel_flag "--esc-telemetry")
+      elseif(tel STREQUAL "dshot")
+        set(tel_flag --esc-telemetry --telemetry-model dshot --telemetry-delay 1 --telemetry-drop 0.05)
       endif()
       add_test(NAME sim_cli_motor_fault_${tel}
         COMMAND quadftc-sim --scenario exp1 --controller adaptive --preset tuned --altitude --fault-rotor 1
@@ -147,6 +151,11 @@ if(QUADFTC_BUILD_TESTS)
               ${sim_out}/motor_fault_telemetry ${sim_out}/motor_fault_model)
     set_tests_properties(sim_cli_telemetry_names_the_faulted_rotor PROPERTIES
       DEPENDS "sim_cli_motor_fault_telemetry;sim_cli_motor_fault_model")
+    add_test(NAME sim_cli_dshot_telemetry_names_the_faulted_rotor
+      COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_telemetry.py
+              ${sim_out}/motor_fault_dshot ${sim_out}/motor_fault_model dshot)
+    set_tests_properties(sim_cli_dshot_telemetry_names_the_faulted_rotor PROPERTIES
+      DEPENDS "sim_cli_motor_fault_dshot;sim_cli_motor_fault_model")
 
     # The switching loop (sim/spinning_flight.hpp): metrics.json recomputed from the CSV.
     # X450: rotor 1 lost at 5 s is reported and the reduced law is on within 50 ms; exp1's

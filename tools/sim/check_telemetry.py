@@ -5,7 +5,10 @@ wrench per squared command as alpha = beta = 0.8), altitude hold, with --esc-tel
 still report rotor 1 alone as a loss of the command's effectiveness: theta within 0.03 of 0.2
 at the end, detected after the fault, no healthy rotor ever detected, and the report's speed
 ratio 0.8 +- 0.03 on rotor 1 and 1 +- 0.03 on the others. The run without telemetry is
-printed beside it, not judged. Usage: check_telemetry.py TELEMETRY_DIR MODEL_DIR"""
+printed beside it, not judged. With a third argument "dshot" the telemetry run must be the one
+with the DShot resolution, one step of delay and 5 % of the replies lost (metrics.json
+"telemetry"); without it, ideal telemetry.
+Usage: check_telemetry.py TELEMETRY_DIR MODEL_DIR [dshot]"""
 import json
 import sys
 
@@ -16,6 +19,14 @@ if tel.get("fault_site") != "motor" or model.get("fault_site") != "motor":
 if tel.get("esc_telemetry") is not True or model.get("esc_telemetry") is not False:
     bad.append("esc_telemetry flags %r / %r, expected true / false" % (tel.get("esc_telemetry"),
                                                                     model.get("esc_telemetry")))
+want_model = sys.argv[3] if len(sys.argv) > 3 else "ideal"
+t = tel.get("telemetry", {})
+want = {"model": want_model, "delay_steps": 1 if want_model == "dshot" else 0,
+        "drop_probability": 0.05 if want_model == "dshot" else 0.0}
+for key, value in want.items():
+    got = t.get(key)
+    if got is None or (abs(got - value) > 1e-9 if isinstance(value, float) else got != value):
+        bad.append("telemetry %s %r, expected %r" % (key, got, value))
 for name, m in (("telemetry", tel), ("motor model", model)):
     f = m["fault_report"]
     print("check_telemetry: %s: theta %s, detect times %s" % (

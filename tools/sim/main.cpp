@@ -42,6 +42,7 @@
 #include "quadftc/sim/closed_loop.hpp"
 #include "quadftc/sim/spinning_flight.hpp"
 #include "scenario_file.hpp"
+#include "telemetry_options.hpp"
 
 namespace {
 
@@ -78,7 +79,7 @@ struct Options {
   bool no_yaw_trade = false;     // AllocatorParams::trade_yaw_for_thrust = false
   bool no_feed_forward = false;  // SimConfig::reference_feed_forward = false
   bool aided_attitude = false;   // SimConfig::aided_attitude = true
-  bool esc_telemetry = false;    // SimConfig::esc_telemetry = true
+  quadftc::cli::TelemetryOptions telemetry;  // SimConfig::esc_telemetry, SimConfig::telemetry
   std::string fault_site = "rotor";  // SimConfig::fault_site
   bool imu_given = false;
   bool preset_given = false;
@@ -145,9 +146,9 @@ int parse(int argc, char** argv, Options& o) {
                "setpoint schedule without its body rate and acceleration (docs/theory.md)");
   app.add_flag("--aided-attitude", o.aided_attitude,
                "give the filter the plant's true acceleration: an ideal velocity-aided attitude (docs/theory.md)");
-  app.add_flag("--esc-telemetry", o.esc_telemetry,
-               "give the fault estimator the plant's rotor speeds (ideal ESC telemetry) instead of its motor model "
-               "(docs/theory.md)");
+  quadftc::cli::add_telemetry_options(app, o.telemetry,
+                                      "give the fault estimator the plant's rotor speeds (ideal ESC telemetry) instead "
+                                      "of its motor model (docs/theory.md)");
   app.add_option("--fault-site", o.fault_site,
                  "where the faults act: rotor (coefficients) or motor (the speed falls short of the command; "
                  "docs/simulation.md)")
@@ -325,6 +326,7 @@ int run(const Options& o, const Resolved<S>& rv, Controller controller) {
   js["reference_feed_forward"] = cfg.reference_feed_forward;
   js["aided_attitude"] = cfg.aided_attitude;
   js["esc_telemetry"] = cfg.esc_telemetry;
+  js["telemetry"] = quadftc::cli::telemetry_json(cfg.telemetry);
   js["fault_site"] = cfg.fault_site == sim::FaultSite::motor ? "motor" : "rotor";
   js["fault_rotor"] = o.fault_rotor;
   js["fault_factor"] = o.fault_rotor > 0 ? num(o.fault_factor) : nlohmann::ordered_json();
@@ -419,7 +421,7 @@ int run_switching(const Options& o, const std::string& vehicle, const quadftc::s
   if (o.no_mag || (file && !file->use_mag)) return refuse("the 6-axis filter");
   if (o.no_yaw_trade) return refuse("--no-yaw-trade");
   if (o.aided_attitude) return refuse("--aided-attitude");
-  if (o.esc_telemetry) return refuse("--esc-telemetry");
+  if (o.telemetry.enabled) return refuse("--esc-telemetry");
   if (o.fault_site != "rotor") return refuse("--fault-site motor");
   if (o.sigma_rho >= 0.0 || o.sigma_kappa >= 0.0) return refuse("adaptation gains (its laws do not adapt)");
   const S t_af = std::isfinite(sc.fault_time_s) ? sc.fault_time_s : sc.duration_s;
@@ -605,10 +607,12 @@ int dispatch(const Options& o) {
   if (o.no_yaw_trade) rv.cfg.trade_yaw_for_thrust = false;
   if (o.no_feed_forward) rv.cfg.reference_feed_forward = false;
   if (o.aided_attitude) rv.cfg.aided_attitude = true;
-  if (o.esc_telemetry) rv.cfg.esc_telemetry = true;
+  if (o.telemetry.enabled) rv.cfg.esc_telemetry = true;
+  rv.cfg.telemetry = quadftc::cli::telemetry_params<S>(o.telemetry);
   if (o.fault_site == "motor") rv.cfg.fault_site = sim::FaultSite::motor;
   rv.settings.paper_preset = rv.preset == "paper";
   rv.settings.altitude = rv.altitude;
+  rv.settings.telemetry_delay_steps = rv.cfg.esc_telemetry ? rv.cfg.telemetry.delay_steps : 0;
   if (o.sigma_rho >= 0.0) rv.settings.sigma_rho = o.sigma_rho;
   if (o.sigma_kappa >= 0.0) rv.settings.sigma_kappa = o.sigma_kappa;
   const auto law = row->make(rv.settings);

@@ -22,11 +22,13 @@
 /// The loop records whether any value of any stage was ever non-finite or any command left
 /// the rotor limits.
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 
 #include "quadftc/allocation.hpp"
 #include "quadftc/attitude_loop.hpp"
+#include "quadftc/esc_telemetry.hpp"
 #include "quadftc/madgwick.hpp"
 #include "quadftc/mixer.hpp"
 #include "quadftc/presets.hpp"
@@ -37,11 +39,29 @@
 #include "quadftc/sim/metrics.hpp"
 #include "quadftc/sim/mismatch.hpp"
 #include "quadftc/sim/plant.hpp"
+#include "quadftc/sim/rng.hpp"
 #include "quadftc/sim/scenario.hpp"
 #include "quadftc/status.hpp"
 #include "quadftc/types.hpp"
 
 namespace quadftc::sim {
+
+/// ESC telemetry as the loop receives it (docs/simulation.md, "ESC telemetry"). The default
+/// is ideal: the plant's exact speeds of the sample instant.
+template <typename Scalar>
+struct TelemetryParams {
+  /// Send each speed through the bidirectional-DShot reply (esc_telemetry.hpp): the
+  /// electrical period rounded to whole microseconds, in the reply's 9-bit mantissa.
+  bool dshot = false;
+  int pole_pairs = 7;   ///< of the motors (the eRPM per rpm); used with dshot
+  int delay_steps = 0;  ///< control periods between a speed and the loop's reading of it, 0-4
+  /// Each rotor's reply lost (a checksum error) with this probability, independently: the
+  /// loop gets kNoRotorSpeed for it.
+  Scalar drop_probability = Scalar(0);
+};
+
+/// Longest telemetry delay the simulator keeps [control periods].
+constexpr int kMaxTelemetryDelaySteps = 4;
 
 /// Everything one run needs besides the controller.
 template <typename Scalar>
@@ -60,6 +80,7 @@ struct SimConfig {
   /// Give the loop the plant's rotor speeds of each sample instant (AttitudeLoop::step_measured):
   /// ideal ESC telemetry, which a fault estimator then uses instead of its motor model.
   bool esc_telemetry = false;
+  TelemetryParams<Scalar> telemetry{};  ///< how the telemetry reaches the loop (with esc_telemetry)
   /// Where the scenario's faults act: on the rotors (default) or on the motors, whose speeds
   /// then fall short of the command (plant.hpp); the same wrench, other telemetry.
   FaultSite fault_site = FaultSite::rotor;
@@ -166,7 +187,8 @@ class ClosedLoop {
               config.imu.gyro_range_rad_s),
         metrics_(config.scenario.fault_time_s, config.metrics),
         estimate_metrics_(config.scenario.fault_time_s, config.metrics),
-        altitude_loss_(config.scenario.fault_time_s) {
+        altitude_loss_(config.scenario.fault_time_s),
+        telemetry_rng_(config.seed, 0x7e1e3e7fULL) {
     RigidBodyState<Scalar> x0;
     x0.attitude = from_euler_zyx<Scalar>(config.scenario.initial_roll_rad, config.scenario.initial_pitch_rad,
                                          config.scenario.initial_yaw_rad);
@@ -225,7 +247,8 @@ class ClosedLoop {
     // Altitude mode is fed the true p_z, v_z: the library has no altitude estimator.
     const StepResult<Scalar> out =
         config_.esc_telemetry
-            ? loop_.step_measured(sample, plant_.rotors().speed(), setpoint_, dt, x.position_m.z(), x.velocity_mps.z())
+            ? loop_.step_measured(sample, telemetry(plant_.rotors().speed()), setpoint_, dt, x.position_m.z(),
+                                  x.velocity_mps.z())
             : loop_.step(sample, setpoint_, dt, x.position_m.z(), x.velocity_mps.z());
     Vec4<Scalar> applied = out.omega_sq;
     command_hook(applied, static_cast<const Plant<Scalar, 4>&>(plant_), t);
@@ -318,6 +341,31 @@ class ClosedLoop {
   [[nodiscard]] const Controller& controller() const noexcept { return loop_.controller(); }
 
  private:
+  // The speeds the loop reads this step: the plant's speeds delay_steps ago, each through the
+  // DShot reply and its loss if so configured (TelemetryParams).
+  [[nodiscard]] Vec4<Scalar> telemetry(const Vec4<Scalar>& speed_now) noexcept {
+    const TelemetryParams<Scalar>& c = config_.telemetry;
+    const int delay = c.delay_steps < 0 ? 0 : (c.delay_steps > kMaxTelemetryDelaySteps ? kMaxTelemetryDelaySteps
+                                                                                          : c.delay_steps);
+    if (telemetry_count_ == 0) speed_history_.fill(speed_now);  // before the first step: at rest at these speeds
+    speed_history_[static_cast<std::size_t>(telemetry_count_ % (kMaxTelemetryDelaySteps + 1))] = speed_now;
+    const long oldest = telemetry_count_ - delay;
+    const Vec4<Scalar> delayed =
+        speed_history_[static_cast<std::size_t>((oldest < 0 ? 0 : oldest) % (kMaxTelemetryDelaySteps + 1))];
+    ++telemetry_count_;
+    Vec4<Scalar> read = delayed;
+    for (int s = 0; s < 4; ++s) {
+      if (c.dshot) {
+        const std::uint16_t word = dshot_telemetry_word(dshot_period_us<Scalar>(delayed(s), c.pole_pairs));
+        read(s) = dshot_rotor_speed<Scalar>(decode_dshot_gcr(gcr_encode(word)), c.pole_pairs);
+      }
+      if (c.drop_probability > Scalar(0) && telemetry_rng_.uniform() < c.drop_probability) {
+        read(s) = Scalar(kNoRotorSpeed);
+      }
+    }
+    return read;
+  }
+
   SimConfig<Scalar> config_;
   Plant<Scalar, 4> plant_;
   ImuModel<Scalar> imu_;
@@ -327,6 +375,9 @@ class ClosedLoop {
   AltitudeLossAccumulator<Scalar> altitude_loss_;
   Setpoint<Scalar> setpoint_{};
   Vec3<Scalar> gyro_offset_ = Vec3<Scalar>::Zero();
+  std::array<Vec4<Scalar>, kMaxTelemetryDelaySteps + 1> speed_history_{};
+  long telemetry_count_ = 0;
+  Rng<Scalar> telemetry_rng_;  ///< reply losses (its own stream of the run's seed)
   Status init_status_ = Status::ok;
   Scalar max_rotor_rpm_ = Scalar(0);
   Scalar last_tilt_deg_ = Scalar(0);

@@ -36,15 +36,18 @@ template <typename Scalar>
 /// rates, with the library's default saturation policy (estimates of saturated rotors held).
 /// `method`: the paper's tracking-error gradient law (default) or the composite law that
 /// adds the fault estimator's prediction error (docs/theory.md §9).
+/// `telemetry_delay_steps`: FaultEstimatorParams::telemetry_delay_steps (the ESC replies' delay).
 template <typename Scalar>
 [[nodiscard]] inline AdaptiveFtc<Scalar> make_adaptive(bool paper, bool altitude,
                                                        const AdaptationGains<Scalar>& adaptation,
                                                        AdaptationMethod method = AdaptationMethod::gradient,
-                                                       FaultModel model = FaultModel::coupled) noexcept {
+                                                       FaultModel model = FaultModel::coupled,
+                                                       int telemetry_delay_steps = 0) noexcept {
   const VehicleParams<Scalar> v = presets::paper_testbed<Scalar>();
   AdaptiveOptions<Scalar> options{};
   options.method = method;
   options.estimator.model = model;
+  options.estimator.telemetry_delay_steps = telemetry_delay_steps;
   return AdaptiveFtc<Scalar>(v, paper ? presets::paper_gains<Scalar>() : presets::tuned_gains<Scalar>(), adaptation,
                              plus_mixer<Scalar>(v), law_options<Scalar>(altitude), options);
 }
@@ -73,11 +76,14 @@ template <typename Scalar>
 
 /// INDI (indi.hpp) with presets::tuned_indi, G from the healthy mixer; `adaptive`: the G
 /// estimate of adaptive INDI (presets::tuned_indi_adaptation). U from the tuned
-/// backstepping altitude gains, as the other laws.
+/// backstepping altitude gains, as the other laws. `telemetry_delay_steps`:
+/// IndiGains::telemetry_delay_steps.
 template <typename Scalar>
-[[nodiscard]] inline IndiAttitude<Scalar> make_indi(bool altitude, bool adaptive) noexcept {
+[[nodiscard]] inline IndiAttitude<Scalar> make_indi(bool altitude, bool adaptive, int telemetry_delay_steps = 0) noexcept {
   const VehicleParams<Scalar> v = presets::paper_testbed<Scalar>();
-  return IndiAttitude<Scalar>(v, presets::tuned_indi<Scalar>(), plus_mixer<Scalar>(v), law_options<Scalar>(altitude),
+  IndiGains<Scalar> g = presets::tuned_indi<Scalar>();
+  g.telemetry_delay_steps = telemetry_delay_steps;
+  return IndiAttitude<Scalar>(v, g, plus_mixer<Scalar>(v), law_options<Scalar>(altitude),
                               presets::tuned_gains<Scalar>(),
                               adaptive ? presets::tuned_indi_adaptation<Scalar>() : indi_no_adaptation<Scalar>());
 }
@@ -85,10 +91,16 @@ template <typename Scalar>
 /// Adaptive INDI with the library's FaultEstimator (default FaultEstimatorParams): G follows
 /// the estimator's report, no NLMS.
 template <typename Scalar>
-[[nodiscard]] inline IndiAttitude<Scalar, Estimation::fault_estimator> make_indi_estimator(bool altitude) noexcept {
+[[nodiscard]] inline IndiAttitude<Scalar, Estimation::fault_estimator> make_indi_estimator(
+    bool altitude, int telemetry_delay_steps = 0) noexcept {
   const VehicleParams<Scalar> v = presets::paper_testbed<Scalar>();
-  return IndiAttitude<Scalar, Estimation::fault_estimator>(v, presets::tuned_indi<Scalar>(), plus_mixer<Scalar>(v),
-                                                           law_options<Scalar>(altitude), presets::tuned_gains<Scalar>());
+  IndiGains<Scalar> g = presets::tuned_indi<Scalar>();
+  g.telemetry_delay_steps = telemetry_delay_steps;
+  FaultEstimatorParams<Scalar> e{};
+  e.telemetry_delay_steps = telemetry_delay_steps;
+  return IndiAttitude<Scalar, Estimation::fault_estimator>(v, g, plus_mixer<Scalar>(v), law_options<Scalar>(altitude),
+                                                           presets::tuned_gains<Scalar>(), indi_no_adaptation<Scalar>(),
+                                                           e);
 }
 
 }  // namespace quadftc::sim
