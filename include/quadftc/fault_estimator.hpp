@@ -272,8 +272,8 @@ struct FaultReport {
   /// With ESC telemetry: the motors' time constants identified from it, as a factor on the
   /// model's (FaultEstimatorParams::motor_time_constant_up_s, _down_s); 1 without.
   Scalar motor_lag_scale = Scalar(1);
-  /// With ESC telemetry: rotors whose reply did not arrive in the last update (a negative or
-  /// non-finite measured speed); the model stood in for them.
+  /// With ESC telemetry: rotors whose reply did not arrive in the last update (a negative,
+  /// non-finite or above 1e6 measured speed, detail::sampled_rotors()); the model stood in.
   std::uint8_t telemetry_missing = 0u;
   std::uint8_t detected = 0u;                       ///< threshold + hysteresis + persistence
   std::uint8_t complete_loss = 0u;                  ///< theta at the top of Theta or speed ~ 0
@@ -512,8 +512,8 @@ class FaultEstimator {
     if (refused()) return Status::bad_params;
     if (!(dt_s > Scalar(0) && dt_s <= params_.max_dt_s)) return Status::bad_dt;  // NaN fails too
     if (!all_finite(gyro) || !all_finite(force) || !all_finite(applied)) return Status::estimator_held;
-    // Telemetry: a rotor whose reply did not arrive (negative or non-finite) has the model's
-    // speed this step (docs/theory.md §11.10, "Missing replies").
+    // Telemetry: a rotor whose reply did not arrive (negative, non-finite, above 1e6) has the
+    // model's speed this step (docs/theory.md §11.10, "Missing replies").
     const std::uint8_t sampled = measured != nullptr ? detail::sampled_rotors(*measured) : std::uint8_t{0u};
     report_.telemetry_missing = measured != nullptr ? static_cast<std::uint8_t>(~sampled & 0xFu) : std::uint8_t{0u};
     cache_filter(dt_s);

@@ -133,10 +133,12 @@ struct SpeedBlend {
   /// The windows' q are averaged over kLagAverage_s, each weighted by how well it is known:
   /// full weight when n var(r) / (sum |x|)^2, the variance of q from the samples' residuals
   /// r = y sgn(x) - q |x| (averaged over kLagNoise_s), is at most kLagWindowVar, in proportion
-  /// less above it. Hover with quantised speeds thus counts little, manoeuvres much, and a
-  /// fault's onset (before r has followed) gives one wild window whose weight stays one
-  /// window's. lag_scale = 1 / average. A sample counts when the speed is at least 0.1 % away
-  /// from its target; a model without lag (a gain of 1), or before its gains are known (0),
+  /// less above it. A fault's onset (before r has followed) gives one wild window whose weight
+  /// stays one window's. lag_scale = 1 / average. Two gates: a window in which a rotor's r
+  /// moved by more than kLagRatioChange (a motor losing or regaining speed) does not count,
+  /// and a sample counts only when its speed is at least 0.1 % and kLagResolutionSteps of the
+  /// telemetry's resolution away from its target (e comes from a measured speed: errors in
+  /// variables). A model without lag (a gain of 1), or before its gains are known (0),
   /// identifies nothing. sampled: the rotors measured carries a sample of (sampled_rotors());
   /// a rotor counts when it has one now and had one the step before.
   void identify_lag(const Vec4<Scalar>& measured, std::uint8_t sampled, const Vec4<Scalar>& held_now,
@@ -201,10 +203,10 @@ struct SpeedBlend {
     lag_started = true;
   }
 
-  /// One sample; gain = 1 - exp(-dt / T). Returns W_meas + d, at least 0. A rotor's first
-  /// sample after reset() starts its deficit at 0 (returns W_meas). A rotor
-  /// without a sample (not in sampled) gets its model's W_model: the measurement the deficit
-  /// predicts, W_model - d, plus d; its deficit is held.
+  /// One sample; gain = 1 - exp(-dt / T). Returns W_meas + d (+ the model's change over the
+  /// delay), at least 0. A rotor's first sample after reset() starts its deficit at 0
+  /// (returns W_meas). A rotor without a sample (not in sampled) gets W_model, which is the
+  /// measurement the deficit predicts (W_model - d) plus d; its deficit is held.
   [[nodiscard]] Vec4<Scalar> blend(const Vec4<Scalar>& measured_w, std::uint8_t sampled, const Vec4<Scalar>& model_w,
                                    Scalar gain) noexcept {
     // With replies delay_steps late: d compares them with the model of their instant, and the
