@@ -83,7 +83,7 @@ constexpr std::array<std::uint8_t, 16> kGcrSymbol = {0x19u, 0x1Bu, 0x12u, 0x13u,
 /// Nibble of each 5-bit group; 0xFF where the group is not a symbol.
 constexpr std::array<std::uint8_t, 32> gcr_inverse() noexcept {
   std::array<std::uint8_t, 32> t{};
-  for (std::size_t g = 0; g < t.size(); ++g) t[g] = 0xFFu;
+  for (std::uint8_t& nibble : t) nibble = 0xFFu;
   for (std::size_t n = 0; n < kGcrSymbol.size(); ++n) t[kGcrSymbol[n]] = static_cast<std::uint8_t>(n);
   return t;
 }

@@ -994,7 +994,7 @@ class FaultEstimator {
   // speeds. Out of line: it runs only with telemetry (the firmware's linker script keeps it
   // out of ITCM, firmware/stm32f722/stm32f722.ld).
   QUADFTC_NOINLINE Vec use_telemetry(const Vec& measured, std::uint8_t sampled, const Vec& w, Scalar dt_s) noexcept {
-    const Vec blended = blend_.blend(measured.cwiseAbs2(), sampled, w, gain_deficit_);
+    Vec blended = blend_.blend(measured.cwiseAbs2(), sampled, w, gain_deficit_);
     report_.speed_ratio = blend_.ratio(Scalar(0.01) * hover_w_);
     if (started_) {
       blend_.identify_lag(measured, sampled, command_prev_, report_.speed_ratio, nominal_gain_up_, nominal_gain_down_,

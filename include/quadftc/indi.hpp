@@ -375,7 +375,7 @@ class IndiAttitude {
   // (u) below; the model's lag identified from the same speeds (used from the next adapt()).
   // Out of line: it runs only with telemetry.
   QUADFTC_NOINLINE Vec4S use_telemetry(const Vec4S& u) noexcept {
-    const Vec4S blended = blend_.blend(measured_w_, measured_sampled_, u, blend_gain_);
+    Vec4S blended = blend_.blend(measured_w_, measured_sampled_, u, blend_gain_);
     if (initialised_) {
       blend_.identify_lag(measured_w_.cwiseSqrt(), measured_sampled_, held_command_,
                           blend_.ratio(Scalar(0.01) * hover_w_), nominal_motor_gain_, nominal_motor_gain_, dt_s_);
