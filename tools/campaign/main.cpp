@@ -63,9 +63,8 @@ struct Case {
   bool second_rotor = false;   // exp2: rotor 2 at 0.9 as well
   bool series = false;         // write a time-series CSV
   bool aided = false;          // the filter gets the plant's acceleration (SimConfig::aided_attitude)
-  bool telemetry = false;      // the estimator gets the plant's rotor speeds (SimConfig::esc_telemetry)
+  quadftc::cli::TelemetryOptions telemetry{};  // SimConfig::esc_telemetry and SimConfig::telemetry
   bool motor_site = false;     // the faults act on the motors (SimConfig::fault_site)
-  quadftc::sim::TelemetryParams<double> telemetry_model{};  // SimConfig::telemetry
 };
 
 // ===== Fault-report adapter: where the per-rotor estimates and detections come from =====
@@ -171,11 +170,8 @@ quadftc::sim::SimConfig<S> config_of(const Case& c) {
   auto cfg = quadftc::sim::default_config<S>(sc, c.seed);
   cfg.altitude_loop = c.altitude;
   cfg.aided_attitude = c.aided;
-  cfg.esc_telemetry = c.telemetry;
-  cfg.telemetry.dshot = c.telemetry_model.dshot;
-  cfg.telemetry.pole_pairs = c.telemetry_model.pole_pairs;
-  cfg.telemetry.delay_steps = c.telemetry_model.delay_steps;
-  cfg.telemetry.drop_probability = static_cast<S>(c.telemetry_model.drop_probability);
+  cfg.esc_telemetry = c.telemetry.enabled;
+  cfg.telemetry = quadftc::cli::telemetry_params<S>(c.telemetry);
   cfg.fault_site = c.motor_site ? quadftc::sim::FaultSite::motor : quadftc::sim::FaultSite::rotor;
   cfg.mismatch.mass_scale = static_cast<S>(c.mm.mass_scale);
   cfg.mismatch.inertia_scale = c.mm.inertia_scale.cast<S>();
@@ -292,7 +288,7 @@ Record run_case(const Case& c, const std::string& series_path) {
   const auto* row = quadftc::cli::find_controller<S>(c.controller);
   quadftc::cli::ControllerSettings settings;
   settings.altitude = c.altitude;
-  settings.telemetry_delay_steps = c.telemetry ? c.telemetry_model.delay_steps : 0;
+  settings.telemetry_delay_steps = c.telemetry.enabled ? c.telemetry.params.delay_steps : 0;
   auto law = row->make(settings);
   return std::visit([&](const auto& l) { return fly<S>(c, l, row->estimates, series_path); }, law);
 }
@@ -515,9 +511,8 @@ int run(int argc, char** argv) {
   std::vector<Case> cases = make_grid(grid, controllers);
   for (Case& c : cases) {
     c.aided = aided;
-    c.telemetry = telemetry.enabled;
+    c.telemetry = telemetry;
     c.motor_site = fault_site == "motor";
-    c.telemetry_model = quadftc::cli::telemetry_params<double>(telemetry);
   }
   std::vector<Record> records(cases.size());
   std::atomic<std::size_t> next{0};

@@ -22,12 +22,12 @@
 /// The loop records whether any value of any stage was ever non-finite or any command left
 /// the rotor limits.
 
-#include <array>
 #include <cmath>
 #include <cstdint>
 
 #include "quadftc/allocation.hpp"
 #include "quadftc/attitude_loop.hpp"
+#include "quadftc/detail/speed_blend.hpp"
 #include "quadftc/esc_telemetry.hpp"
 #include "quadftc/madgwick.hpp"
 #include "quadftc/mixer.hpp"
@@ -60,8 +60,9 @@ struct TelemetryParams {
   Scalar drop_probability = Scalar(0);
 };
 
-/// Longest telemetry delay the simulator keeps [control periods].
-constexpr int kMaxTelemetryDelaySteps = 4;
+/// Longest telemetry delay the simulator keeps [control periods]: the longest the laws can be
+/// told (FaultEstimatorParams / IndiGains::telemetry_delay_steps); longer ones read as this.
+constexpr int kMaxTelemetryDelaySteps = detail::SpeedBlend<double>::kMaxDelaySteps;
 
 /// Everything one run needs besides the controller.
 template <typename Scalar>
@@ -345,14 +346,8 @@ class ClosedLoop {
   // DShot reply and its loss if so configured (TelemetryParams).
   [[nodiscard]] Vec4<Scalar> telemetry(const Vec4<Scalar>& speed_now) noexcept {
     const TelemetryParams<Scalar>& c = config_.telemetry;
-    const int delay = c.delay_steps < 0 ? 0 : (c.delay_steps > kMaxTelemetryDelaySteps ? kMaxTelemetryDelaySteps
-                                                                                          : c.delay_steps);
-    if (telemetry_count_ == 0) speed_history_.fill(speed_now);  // before the first step: at rest at these speeds
-    speed_history_[static_cast<std::size_t>(telemetry_count_ % (kMaxTelemetryDelaySteps + 1))] = speed_now;
-    const long oldest = telemetry_count_ - delay;
-    const Vec4<Scalar> delayed =
-        speed_history_[static_cast<std::size_t>((oldest < 0 ? 0 : oldest) % (kMaxTelemetryDelaySteps + 1))];
-    ++telemetry_count_;
+    // Before the first step the rotors were at rest at their first speeds (the line's oldest).
+    const Vec4<Scalar> delayed = speed_history_.push(speed_now, c.delay_steps);
     Vec4<Scalar> read = delayed;
     for (int s = 0; s < 4; ++s) {
       if (c.dshot) {
@@ -375,8 +370,7 @@ class ClosedLoop {
   AltitudeLossAccumulator<Scalar> altitude_loss_;
   Setpoint<Scalar> setpoint_{};
   Vec3<Scalar> gyro_offset_ = Vec3<Scalar>::Zero();
-  std::array<Vec4<Scalar>, kMaxTelemetryDelaySteps + 1> speed_history_{};
-  long telemetry_count_ = 0;
+  detail::DelayLine<Scalar, kMaxTelemetryDelaySteps> speed_history_{};
   Rng<Scalar> telemetry_rng_;  ///< reply losses (its own stream of the run's seed)
   Status init_status_ = Status::ok;
   Scalar max_rotor_rpm_ = Scalar(0);
