@@ -47,6 +47,7 @@ struct Extras {
   sim::FaultSite site = sim::FaultSite::rotor;
   S blend_time_s = S(0);  // > 0: FaultEstimatorParams::speed_deficit_time_s (docs/theory.md §11.10)
   sim::TelemetryParams<S> telemetry_model{};  // SimConfig::telemetry (ideal by default)
+  int correction_interval = 1;  // FaultEstimatorParams::correction_interval (docs/theory.md §11.11)
 };
 
 Outcome fly(int rotor, S alpha, S mass_factor, quadftc::AdaptationMethod method, S duration_s = S(7),
@@ -70,6 +71,7 @@ Outcome fly(int rotor, S alpha, S mass_factor, quadftc::AdaptationMethod method,
   ao.method = method;
   if (extras.blend_time_s > S(0)) ao.estimator.speed_deficit_time_s = extras.blend_time_s;
   ao.estimator.telemetry_delay_steps = extras.telemetry_model.delay_steps;  // the delay the firmware knows
+  ao.estimator.correction_interval = extras.correction_interval;
   ao.saturation = method == quadftc::AdaptationMethod::gradient ? quadftc::SaturationPolicy::freeze_saturated
                                                                  : quadftc::SaturationPolicy::prediction_only;
   const quadftc::AdaptiveFtc<S> ftc(v, quadftc::presets::tuned_gains<S>(), quadftc::presets::tuned_adaptation<S>(),
@@ -360,6 +362,32 @@ TEST(FaultClosedLoop, MotorSpeedLossWithTelemetryIsStillAFault) {
   EXPECT_TRUE(b.finite && m.finite);
   expect_motor_fault_named(b);
   EXPECT_LT(m.final_theta, S(0.1));  // telemetry alone: the speed loss is not seen as a fault
+}
+
+// docs/theory.md §11.11: the estimator corrected every 4th step (a quarter of the EKF work
+// per step on average) still meets the step-fault targets in closed loop on every
+// rotor, and with a motor fault read through ESC telemetry.
+TEST(FaultClosedLoop, DecimatedCorrectionKeepsTheStepFaultTargets) {
+  Extras every4{};
+  every4.correction_interval = 4;
+  for (int rotor = 0; rotor < 4; ++rotor) {
+    const Outcome c = fly(rotor, S(0.8), S(1), quadftc::AdaptationMethod::composite, S(7), every4);
+    std::printf("every 4th step, rotor %d: within 0.03 after %.3f s, detect %.3f s, max healthy %.4f, false %d\n",
+                rotor + 1, c.within_s, c.detect_s, c.max_healthy, c.false_detections);
+    EXPECT_TRUE(c.finite);
+    EXPECT_LE(c.within_s, S(0.5));
+    EXPECT_LE(c.detect_s, S(0.1));
+    EXPECT_EQ(c.false_detections, 0);
+    EXPECT_LE(c.max_healthy, S(0.03));
+  }
+  Extras motor{S(0), true, true};
+  motor.site = sim::FaultSite::motor;
+  motor.correction_interval = 4;
+  const Outcome m = fly(0, S(0.8), S(1), quadftc::AdaptationMethod::composite, S(8), motor);
+  std::printf("every 4th step, motor at 0.8 with telemetry: within 0.03 after %.3f s, detect %.3f s, max healthy %.4f\n",
+              m.within_s, m.detect_s, m.max_healthy);
+  EXPECT_TRUE(m.finite);
+  expect_motor_fault_named(m);
 }
 
 // docs/theory.md §11.10, "Telemetry as it arrives": the two telemetry cases above with the

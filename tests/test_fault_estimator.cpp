@@ -214,6 +214,62 @@ TYPED_TEST(FaultEstimatorTest, StepFaultDetectedOnTheRightRotor) {
   }
 }
 
+// The correction every N-th step (docs/theory.md §11.11): the parameters change on one step in
+// N once the filters have settled; a step fault is still found within 0.1 s on the right rotor,
+// the healthy rotors stay below 0.03; and, because each correction's rows weigh as the N
+// samples it stands for, the faulted rotor's posterior std after the fault is that of the
+// every-step filter (information per second kept; without the weighting the interval-N filter
+// would believe its measurements N times less: std 7 % and 17 % above it at N = 4 and 16,
+// measured). No start-up window here: its nuisances forget
+// at every correction, so what the faults learn during it is per correction, not per second.
+TYPED_TEST(FaultEstimatorTest, DecimatedCorrectionKeepsDetectionAndConfidence) {
+  using S = TypeParam;
+  const int rotor = 2;
+  const S onset = S(3);
+  Vec4<S> eta = Vec4<S>::Ones();
+  eta(rotor) = S(0.8);
+  typename TestFixture::Flight f{S(1.3) * this->vehicle.mass_kg, eta, Vec3<S>(S(0.003), S(0.002), S(0)), onset,
+                                 S(0.02)};
+  S std_every_step = S(0);
+  for (const int n : {1, 4, 16}) {
+    FaultEstimatorParams<S> p = this->no_lag();
+    p.correction_interval = n;
+    p.startup_s = S(0);  // the start-up's forgetting is per correction (see above)
+    FaultEstimator<S> est(this->vehicle, this->M, p);
+    S within = std::numeric_limits<S>::infinity();
+    S max_healthy = S(0);
+    int changed = 0;
+    int counted = 0;
+    typename FaultEstimator<S>::ParamVec last = est.parameters();
+    this->fly(est, f, S(4), [&](S t, const auto&, const Vec4<S>&, const Vec4<S>&) {
+      const auto& r = est.report();
+      for (int s = 0; s < 4; ++s) {
+        if (s != rotor && t > S(0.2)) max_healthy = std::max(max_healthy, r.theta(s));
+      }
+      if (t >= onset && std::abs(r.theta(rotor) - S(0.2)) <= S(0.03) && !(within < S(1e9))) within = t - onset;
+      if (t >= S(1) && t < S(1.096)) {  // 96 steps in walking start-up-free flight
+        ++counted;
+        if (est.parameters() != last) ++changed;
+      }
+      last = est.parameters();
+    });
+    const auto& r = est.report();
+    const S sd = std::sqrt(est.covariance()(rotor, rotor));
+    if (n == 1) std_every_step = sd;
+    std::printf("interval %2d: parameters changed on %d of %d steps, within 0.03 after %.3f s, detected at "
+                "+%.3f s, max healthy %.4f, posterior std %.5f\n",
+                n, changed, counted, static_cast<double>(within), static_cast<double>(r.detect_time_s(rotor) - onset),
+                static_cast<double>(max_healthy), static_cast<double>(sd));
+    EXPECT_EQ(changed, counted / n) << n;
+    EXPECT_EQ(r.detected, 1u << rotor) << n;
+    EXPECT_LE(r.detect_time_s(rotor) - onset, S(0.1)) << n;
+    EXPECT_LE(within, S(0.2)) << n;
+    EXPECT_LE(max_healthy, S(0.03)) << n;
+    EXPECT_NEAR(r.theta(rotor), S(0.2), S(0.03)) << n;
+    EXPECT_NEAR(sd / std_every_step, S(1), S(0.05)) << n;
+  }
+}
+
 // The independent model: a drag-only fault on rotor 1 with roll/pitch excitation: the thrust
 // parts stay healthy; the drag parts of rotors 1 and 3 (same spin) cannot be told apart by the
 // yaw row alone, so they are regularised toward the (healthy) coupled values and reported
@@ -394,6 +450,8 @@ TYPED_TEST(FaultEstimatorTest, EveryInvalidFieldIsNamedAndRefused) {
       {F::speed_deficit_time_s, "speed_deficit_time_s", [](P& p) { p.speed_deficit_time_s = S(0); }},
       {F::telemetry_delay_steps, "telemetry_delay_steps", [](P& p) { p.telemetry_delay_steps = -1; }},
       {F::telemetry_delay_steps, "telemetry_delay_steps", [](P& p) { p.telemetry_delay_steps = 5; }},
+      {F::correction_interval, "correction_interval", [](P& p) { p.correction_interval = 0; }},
+      {F::correction_interval, "correction_interval", [](P& p) { p.correction_interval = P::kMaxCorrectionInterval + 1; }},
   };
   // Valid data for every estimator: hover speeds with 10 % less specific force than they
   // model, rotor 2's telemetry at zero, the allocation short in thrust and yaw.
@@ -492,6 +550,7 @@ TYPED_TEST(FaultEstimatorTest, RangeEdgesAreValid) {
   p.min_confidence = S(1);
   p.loss_theta_fraction = S(1);
   p.loss_speed_fraction = S(0);
+  p.correction_interval = FaultEstimatorParams<S>::kMaxCorrectionInterval;
   EXPECT_TRUE(quadftc::is_valid(p.validate())) << quadftc::field_name(p.validate());
   EXPECT_STREQ(quadftc::field_name(p.validate()), "none");
   p.release_threshold = S(0);

@@ -21,7 +21,8 @@
 /// - Estimator: extended Kalman filter on the random-walk parameters p = (theta_alpha, c, b,
 ///   [theta_beta]) with separate process noise for faults (fast) and nuisances (slow), a prior
 ///   toward healthy, sequential scalar row updates, projection into the parameter box, and
-///   each variance capped at its prior (docs/theory.md §11.4).
+///   each variance capped at its prior (docs/theory.md §11.4); corrected every step or every
+///   correction_interval-th step (§11.11).
 /// - The filter's fault states live in [-theta_max, theta_max]; the report (and every user of
 ///   the estimate) sees their projection onto Theta.
 /// - Confidence of an estimate: 1 - sqrt(P_ss / P_prior) in [0, 1].
@@ -49,7 +50,7 @@ enum class FaultModel : std::uint8_t { coupled, independent };
 /// Fields of FaultEstimatorParams, for FaultEstimatorParams::validate(). One bit per field,
 /// except the two motor time constants (motor_time_constants) and the detection pair
 /// detect_threshold / release_threshold (detection_thresholds), which are checked together.
-enum class FaultEstimatorField : std::uint32_t {
+enum class FaultEstimatorField : std::uint64_t {
   none = 0,
   model = 1u << 0,
   filter_natural_hz = 1u << 1,
@@ -83,6 +84,7 @@ enum class FaultEstimatorField : std::uint32_t {
   noise_max_scale = 1u << 29,
   speed_deficit_time_s = 1u << 30,
   telemetry_delay_steps = 1u << 31,
+  correction_interval = 1ull << 32,
 };
 namespace detail {
 template <>
@@ -143,6 +145,13 @@ struct FaultEstimatorParams {
   /// model and the command are compared with the replies that many steps late (docs/theory.md
   /// §11.10, "Telemetry as it arrives").
   int telemetry_delay_steps = 0;
+  /// Update steps per EKF correction, 1-16 (docs/theory.md §11.11). The filters, the speed
+  /// model, the telemetry blend and the detection run every step; the correction runs every
+  /// correction_interval-th step on the interval's mean filtered signals, with the random walk
+  /// of the whole interval and each row's measurement variance divided by the interval (the
+  /// samples it stands for carry about the same information: the signals are low-passed far
+  /// below the step rate). 1: every step. Lowers the average cost, not the correcting step's.
+  int correction_interval = 1;
 
   /// The fields outside their range (docs/design.md §10; the estimator refuses then):
   /// - model: coupled or independent.
@@ -164,6 +173,8 @@ struct FaultEstimatorParams {
   /// - unequal_threshold finite and > 0 (theta_max or more: the isolation never runs).
   /// - speed_deficit_time_s finite and > 0; telemetry_delay_steps in [0, 4].
   /// - noise_adapt_time_s finite and >= 0; noise_max_scale finite and >= 1.
+  /// - correction_interval in [1, kMaxCorrectionInterval].
+  static constexpr int kMaxCorrectionInterval = 16;
   [[nodiscard]] constexpr FaultEstimatorField validate() const noexcept {
     using detail::flag_unless;
     using detail::is_non_negative;
@@ -209,6 +220,7 @@ struct FaultEstimatorParams {
     e |= flag_unless(is_positive(speed_deficit_time_s), F::speed_deficit_time_s);
     e |= flag_unless(telemetry_delay_steps >= 0 && telemetry_delay_steps <= detail::SpeedBlend<Scalar>::kMaxDelaySteps,
                      F::telemetry_delay_steps);
+    e |= flag_unless(correction_interval >= 1 && correction_interval <= kMaxCorrectionInterval, F::correction_interval);
     return e;
   }
 };
@@ -250,6 +262,7 @@ struct FaultEstimatorParams {
     case F::noise_max_scale: return "noise_max_scale";
     case F::speed_deficit_time_s: return "speed_deficit_time_s";
     case F::telemetry_delay_steps: return "telemetry_delay_steps";
+    case F::correction_interval: return "correction_interval";
     default: return "none";
   }
 }
@@ -449,7 +462,7 @@ class FaultEstimator {
     lag_scale_used_ = Scalar(1);
     started_ = false;
     filters_ready_ = false;
-    settle_left_s_ = Scalar(0);
+    settle_left_s_ = Scalar(0);  // the correction interval's sums restart with the filters
     above_s_.setZero();
     below_s_.setZero();
     unequal_ = false;
@@ -547,6 +560,11 @@ class FaultEstimator {
       input_prev_ = u;
       started_ = true;
       filters_ready_ = true;
+      // A correction interval spans no gap: its sums restart with the filters.
+      pending_dt_ = Scalar(0);
+      pending_steps_ = 0;
+      wrench_sum_.setZero();
+      speed_sum_.setZero();
       // A filter started at rest needs a few time constants 1 / (zeta wn) to match the signals.
       settle_left_s_ = Scalar(4) / (params_.filter_damping * Scalar(2) * Constants<Scalar>::pi() * params_.filter_natural_hz);
     } else {
@@ -563,13 +581,20 @@ class FaultEstimator {
         input_prev_(c) = u(c);
       }
     }
+    // The correction every correction_interval-th step, with the time since the last one
+    // (docs/theory.md §11.11); the report is refilled whenever no correction is pending.
     if (settle_left_s_ > Scalar(0)) {
       settle_left_s_ -= dt_s;
     } else {
-      estimate(dt_s);
+      // One call site of estimate() (two would be two inlined copies of the EKF).
+      Vec y = measured_wrench();
+      Vec wf = filtered_omega_sq();
+      Scalar interval_s = dt_s;
+      const bool decimated = params_.correction_interval > 1;
+      if (!decimated || accumulate(y, wf, interval_s)) estimate(interval_s, y, wf, decimated);
     }
     report_.time_s += dt_s;
-    detect(measured, sampled, dt_s);
+    detect(measured, sampled, dt_s, pending_steps_ == 0);
     report_.authority_exceeded = has(allocation_status, Status::thrust_reduced | Status::roll_pitch_reduced);
     report_.yaw_limited = has(allocation_status, Status::yaw_reduced);
     return report_.telemetry_missing != 0u ? Status::telemetry_missing : Status::ok;
@@ -611,8 +636,9 @@ class FaultEstimator {
     }
   }
 
-  // One sample of the EKF (docs/theory.md §11.4) over the first n parameters (n = 8:
-  // coupled, n = 12: independent). Row k of the normalised model has the Jacobian
+  // One correction of the EKF (docs/theory.md §11.4) over the first n parameters (n = 8:
+  // coupled, n = 12: independent), from the filtered wrench rows y and squared speeds wf (their
+  // means over the correction interval, §11.11). Row k of the normalised model has the Jacobian
   //   H_k = theta_h[k] on the four fault entries (theta_alpha; the yaw row of the independent
   //   model: theta_beta), extra0 (row 0, at c) or 1 (rows 1-3, at the bias b_(k-1)),
   // zero elsewhere. The torque rows (1-3) are linear in p, so their Jacobians do not depend
@@ -627,7 +653,7 @@ class FaultEstimator {
   // so the update pass needs no product with P beyond the check pass's P H_k, and P and p are
   // written once. A row with a non-positive or non-finite s is skipped (g_k, f_k. zero), as
   // before. Same result as row-by-row updates up to float rounding.
-  void estimate(Scalar dt_s) noexcept {
+  void estimate(Scalar dt_s, const Vec& y, const Vec& wf, bool averaged) noexcept {
     const int n = parameter_count();
     const int yaw_theta = independent() ? kThetaBeta : 0;  // fault entries of the yaw row
     const bool walking = report_.time_s >= params_.startup_s;
@@ -647,9 +673,12 @@ class FaultEstimator {
         cov_(i, i) = prior_var(i);
       }
     }
-    const Vec y = measured_wrench();
-    const Vec wf = filtered_omega_sq();
     const Scalar r[4] = {noise_var_(0), noise_var_(1), noise_var_(2), noise_var_(3)};
+    // The row variances of the update: one correction stands for correction_interval samples
+    // (docs/theory.md §11.11). The innovation check and the noise learning keep r: the
+    // innovation's own variance does not depend on how often it is read.
+    const Scalar per_sample = Scalar(1) / static_cast<Scalar>(params_.correction_interval);
+    const Scalar r_update[4] = {r[0] * per_sample, r[1] * per_sample, r[2] * per_sample, r[3] * per_sample};
     // Jacobians and innovations e = (y - h) / ref at the current p. With
     // theta_h[k][s] = -M_ks W_s / ref_k (times c for row 0) the model rows are
     // c M_0 . (eta_a W) / ref_0 = c extra0 and -theta_h[k] . eta + b_k.
@@ -667,6 +696,15 @@ class FaultEstimator {
       const Vec& eta = row == 3 ? eta_yaw : eta_a;
       e[row] = y(row) * inv_ref + theta_h[row][0] * eta(0) + theta_h[row][1] * eta(1) + theta_h[row][2] * eta(2) +
                theta_h[row][3] * eta(3) - p_(kBias + row - 1);
+    }
+    // The innovation check and the noise learning read this step's innovations, not the
+    // interval's mean: the mean's variance is not the per-sample one the rows' variances
+    // stand for (it is smaller, and by a different factor for each row), and learning it
+    // would reweigh the rows (docs/theory.md §11.11).
+    Scalar e_check[4] = {e[0], e[1], e[2], e[3]};
+    if (averaged) {
+      const Vec now = step_innovations(eta_a, eta_yaw);
+      for (int k = 0; k < 4; ++k) e_check[k] = now(k);
     }
     // g[k] = P H_k, from columns theta_at(k) + s and kScale + k.
     Scalar g[4][kMaxParams];
@@ -691,7 +729,8 @@ class FaultEstimator {
     const Scalar s1 = h_dot<1>(theta_h, extra0, g[1], yaw_theta) + r[1];
     const Scalar s2 = h_dot<2>(theta_h, extra0, g[2], yaw_theta) + r[2];
     const Scalar s3 = h_dot<3>(theta_h, extra0, g[3], yaw_theta) + r[3];
-    const Scalar nis = e[0] * e[0] / s0 + e[1] * e[1] / s1 + e[2] * e[2] / s2 + e[3] * e[3] / s3;
+    const Scalar nis = e_check[0] * e_check[0] / s0 + e_check[1] * e_check[1] / s1 + e_check[2] * e_check[2] / s2 +
+                       e_check[3] * e_check[3] / s3;
     last_nis_ = nis;
     // Start-up: what the model gets wrong from take-off is the nuisances' (no jumps, no walk).
     const bool settled = report_.time_s >= params_.startup_s;
@@ -703,7 +742,7 @@ class FaultEstimator {
       const Scalar sk[4] = {s0, s1, s2, s3};
       for (int k = 0; k < 4; ++k) {
         // e^2 - H P H^T - r = e^2 - s (r is the variance in use).
-        const Scalar v = noise_var_(k) + a * (e[k] * e[k] - sk[k]);
+        const Scalar v = noise_var_(k) + a * (e_check[k] * e_check[k] - sk[k]);
         const Scalar floor = noise_floor_(k);
         noise_var_(k) = v > floor ? (v < top * floor ? v : top * floor) : floor;
       }
@@ -734,7 +773,7 @@ class FaultEstimator {
           g[k][i] = acc;
         }
       }
-      const Scalar s = h_dot<k>(theta_h, extra0, g[k], yaw_theta) + r[k];
+      const Scalar s = h_dot<k>(theta_h, extra0, g[k], yaw_theta) + r_update[k];
       if (!(s > Scalar(0) && s <= std::numeric_limits<Scalar>::max())) {  // row skipped: no change from it
         inv_s[k] = Scalar(0);
         gain[k] = Scalar(0);
@@ -776,7 +815,7 @@ class FaultEstimator {
     }
     if (!coupled) {
       ParamVec hrow;
-      const Scalar rc = params_.coupling_std * params_.coupling_std;
+      const Scalar rc = params_.coupling_std * params_.coupling_std * per_sample;
       for (int s = 0; s < 4; ++s) {
         hrow.setZero();
         hrow(kThetaBeta + s) = Scalar(1);
@@ -785,6 +824,32 @@ class FaultEstimator {
       }
     }
     project(n);
+  }
+
+  // correction_interval > 1: adds this step to the interval's sums; on its last step replaces
+  // (y, wf, h) by the interval's means and length, clears the sums and returns true.
+  // The means, not the last sample: the torque rows' filtered omega_dot falls off only as
+  // 1 / f above the filter's band, and sampling it every N-th step would alias that noise.
+  QUADFTC_NOINLINE bool accumulate(Vec& y, Vec& wf, Scalar& h) noexcept {
+    pending_dt_ += h;
+    wrench_sum_ += y;
+    speed_sum_ += wf;
+    if (++pending_steps_ < params_.correction_interval) return false;
+    const Scalar inv_steps = Scalar(1) / static_cast<Scalar>(pending_steps_);
+    y = wrench_sum_ * inv_steps;
+    wf = speed_sum_ * inv_steps;
+    h = pending_dt_;
+    pending_dt_ = Scalar(0);
+    pending_steps_ = 0;
+    wrench_sum_.setZero();
+    speed_sum_.setZero();
+    return true;
+  }
+
+  // This step's normalised innovations (y - h) / ref at effectiveness (eta_a, eta_yaw), for a
+  // decimated correction's check (estimate()). Out of line: only correction_interval > 1 needs it.
+  QUADFTC_NOINLINE Vec step_innovations(const Vec& eta_a, const Vec& eta_yaw) const noexcept {
+    return (measured_wrench() - model_wrench(eta_a, eta_yaw)).cwiseQuotient(row_ref_);
   }
 
   // Parameters into the box (the faults into [-theta_max, theta_max]: a filter clamped at the
@@ -1008,8 +1073,8 @@ class FaultEstimator {
     return blended;
   }
 
-  void detect(const Vec* measured, std::uint8_t sampled, Scalar dt_s) noexcept {
-    fill_report();
+  void detect(const Vec* measured, std::uint8_t sampled, Scalar dt_s, bool refill) noexcept {
+    if (refill) fill_report();
     std::uint8_t low = 0u;
     std::uint8_t loss = 0u;
     for (int s = 0; s < 4; ++s) {
@@ -1060,6 +1125,10 @@ class FaultEstimator {
   Scalar cached_dt_ = Scalar(-1);
   Scalar last_nis_ = Scalar(0);
   Scalar settle_left_s_ = Scalar(0);
+  Scalar pending_dt_ = Scalar(0);  // time since the last correction (correction_interval)
+  int pending_steps_ = 0;          // steps since the last correction
+  Vec wrench_sum_ = Vec::Zero();   // measured_wrench() and filtered_omega_sq() summed over them
+  Vec speed_sum_ = Vec::Zero();
   bool filters_ready_ = false;
   bool unequal_ = false;
   Scalar ad11_{}, ad12_{}, ad21_{}, ad22_{}, bd1_{}, bd2_{};
