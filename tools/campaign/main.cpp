@@ -33,6 +33,7 @@
 #include "controller_registry.hpp"
 #include "guarded_main.hpp"
 #include "telemetry_options.hpp"
+#include "quadftc/fault_estimator.hpp"
 #include "quadftc/sim/closed_loop.hpp"
 
 namespace {
@@ -63,6 +64,7 @@ struct Case {
   bool second_rotor = false;   // exp2: rotor 2 at 0.9 as well
   bool series = false;         // write a time-series CSV
   bool aided = false;          // the filter gets the plant's acceleration (SimConfig::aided_attitude)
+  int estimator_interval = 1;  // FaultEstimatorParams::correction_interval
   quadftc::cli::TelemetryOptions telemetry{};  // SimConfig::esc_telemetry and SimConfig::telemetry
   bool motor_site = false;     // the faults act on the motors (SimConfig::fault_site)
 };
@@ -288,7 +290,8 @@ Record run_case(const Case& c, const std::string& series_path) {
   const auto* row = quadftc::cli::find_controller<S>(c.controller);
   quadftc::cli::ControllerSettings settings;
   settings.altitude = c.altitude;
-  settings.telemetry_delay_steps = c.telemetry.enabled ? c.telemetry.params.delay_steps : 0;
+  settings.computer.telemetry_delay_steps = c.telemetry.enabled ? c.telemetry.params.delay_steps : 0;
+  settings.computer.correction_interval = c.estimator_interval;
   auto law = row->make(settings);
   return std::visit([&](const auto& l) { return fly<S>(c, l, row->estimates, series_path); }, law);
 }
@@ -500,6 +503,11 @@ int run(int argc, char** argv) {
   app.add_option("--fault-site", fault_site,
                  "where every run's faults act: rotor (coefficients) or motor (the speed falls short of the command)")
       ->check(CLI::IsMember({"rotor", "motor"}));
+  int estimator_interval = 1;
+  app.add_option("--estimator-interval", estimator_interval,
+                 "control steps per fault-estimator correction, every law that carries the estimator "
+                 "(FaultEstimatorParams::correction_interval)")
+      ->check(CLI::Range(1, quadftc::FaultEstimatorParams<double>::kMaxCorrectionInterval));
   CLI11_PARSE(app, argc, argv);
 
   std::error_code ec;
@@ -513,6 +521,7 @@ int run(int argc, char** argv) {
     c.aided = aided;
     c.telemetry = telemetry;
     c.motor_site = fault_site == "motor";
+    c.estimator_interval = estimator_interval;
   }
   std::vector<Record> records(cases.size());
   std::atomic<std::size_t> next{0};
@@ -563,6 +572,7 @@ int run(int argc, char** argv) {
   j["esc_telemetry"] = telemetry.enabled;
   j["telemetry"] = quadftc::cli::telemetry_json(quadftc::cli::telemetry_params<double>(telemetry));
   j["fault_site"] = fault_site;
+  j["estimator_correction_interval"] = estimator_interval;
   j["controllers"] = controllers;
   j["runs"] = nlohmann::ordered_json::array();
   for (std::size_t i = 0; i < cases.size(); ++i) j["runs"].push_back(to_json(cases[i], records[i], i));

@@ -28,7 +28,7 @@ struct ControllerSettings {
   bool altitude = false;      ///< ControlMode::altitude_attitude
   double sigma_rho = -1.0;    ///< < 0: the preset's adaptation gain (all rotors)
   double sigma_kappa = -1.0;
-  int telemetry_delay_steps = 0;  ///< ESC replies' delay the laws compensate (FaultEstimatorParams, IndiGains)
+  sim::FlightComputer computer{};  ///< ESC replies' delay the laws compensate, the estimator's correction interval
 };
 
 template <typename S>
@@ -52,7 +52,7 @@ AnyController<S> make_adaptive_with(const ControllerSettings& s, AdaptationMetho
     if (s.sigma_rho >= 0.0) a.sigma_rho[r] = static_cast<S>(s.sigma_rho);
     if (s.sigma_kappa >= 0.0) a.sigma_kappa[r] = static_cast<S>(s.sigma_kappa);
   }
-  return sim::make_adaptive<S>(s.paper_preset, s.altitude, a, method, model, s.telemetry_delay_steps);
+  return sim::make_adaptive<S>(s.paper_preset, s.altitude, a, method, model, s.computer);
 }
 template <typename S>
 AnyController<S> make_composite_adaptive(const ControllerSettings& s) {
@@ -76,15 +76,15 @@ AnyController<S> make_pid(const ControllerSettings& s) {
 }
 template <typename S>
 AnyController<S> make_indi(const ControllerSettings& s) {
-  return sim::make_indi<S>(s.altitude, false, s.telemetry_delay_steps);
+  return sim::make_indi<S>(s.altitude, false, s.computer);
 }
 template <typename S>
 AnyController<S> make_indi_adaptive(const ControllerSettings& s) {
-  return sim::make_indi<S>(s.altitude, true, s.telemetry_delay_steps);
+  return sim::make_indi<S>(s.altitude, true, s.computer);
 }
 template <typename S>
 AnyController<S> make_indi_estimator(const ControllerSettings& s) {
-  return sim::make_indi_estimator<S>(s.altitude, s.telemetry_delay_steps);
+  return sim::make_indi_estimator<S>(s.altitude, s.computer);
 }
 }  // namespace detail
 

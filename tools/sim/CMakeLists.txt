@@ -157,6 +157,17 @@ if(QUADFTC_BUILD_TESTS)
     set_tests_properties(sim_cli_dshot_telemetry_names_the_faulted_rotor PROPERTIES
       DEPENDS "sim_cli_motor_fault_dshot;sim_cli_motor_fault_model")
 
+    # The fault estimator corrected on every 4th step (--estimator-interval 4, docs/theory.md
+    # section 11.11): a rotor fault is still reported on rotor 1 alone (check_interval.py).
+    add_test(NAME sim_cli_estimator_interval_4
+      COMMAND quadftc-sim --scenario exp1 --controller adaptive --preset tuned --altitude --fault-rotor 1
+              --fault-factor 0.8 --estimator-interval 4 --out ${sim_out}/estimator_interval_4 --seed 1
+              --duration 10 --log-every 50)
+    add_test(NAME sim_cli_estimator_interval_names_the_faulted_rotor
+      COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_interval.py ${sim_out}/estimator_interval_4 4)
+    set_tests_properties(sim_cli_estimator_interval_names_the_faulted_rotor PROPERTIES
+      DEPENDS sim_cli_estimator_interval_4)
+
     # The switching loop (sim/spinning_flight.hpp): metrics.json recomputed from the CSV.
     # X450: rotor 1 lost at 5 s is reported and the reduced law is on within 50 ms; exp1's
     # partial fault switches nothing and costs less than 0.5 m; the paper's testbed reports

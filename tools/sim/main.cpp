@@ -39,6 +39,7 @@
 
 #include "controller_registry.hpp"
 #include "guarded_main.hpp"
+#include "quadftc/fault_estimator.hpp"
 #include "quadftc/sim/closed_loop.hpp"
 #include "quadftc/sim/spinning_flight.hpp"
 #include "scenario_file.hpp"
@@ -81,6 +82,7 @@ struct Options {
   bool aided_attitude = false;   // SimConfig::aided_attitude = true
   quadftc::cli::TelemetryOptions telemetry;  // SimConfig::esc_telemetry, SimConfig::telemetry
   std::string fault_site = "rotor";  // SimConfig::fault_site
+  int estimator_interval = 1;        // FaultEstimatorParams::correction_interval
   bool imu_given = false;
   bool preset_given = false;
   long log_every = 5;
@@ -153,6 +155,10 @@ int parse(int argc, char** argv, Options& o) {
                  "where the faults act: rotor (coefficients) or motor (the speed falls short of the command; "
                  "docs/simulation.md)")
       ->check(CLI::IsMember({"rotor", "motor"}));
+  app.add_option("--estimator-interval", o.estimator_interval,
+                 "control steps per fault-estimator correction (FaultEstimatorParams::correction_interval; "
+                 "docs/theory.md)")
+      ->check(CLI::Range(1, quadftc::FaultEstimatorParams<double>::kMaxCorrectionInterval));
   auto* preset = app.get_option("--preset");
   auto* imu = app.add_option("--imu", o.imu, "IMU model")->check(CLI::IsMember({"mpu9250", "uncalibrated", "ideal"}));
   app.add_option("--scalar", o.scalar, "floating-point type of the loop")->check(CLI::IsMember({"float", "double"}));
@@ -328,6 +334,7 @@ int run(const Options& o, const Resolved<S>& rv, Controller controller) {
   js["esc_telemetry"] = cfg.esc_telemetry;
   js["telemetry"] = quadftc::cli::telemetry_json(cfg.telemetry);
   js["fault_site"] = cfg.fault_site == sim::FaultSite::motor ? "motor" : "rotor";
+  js["estimator_correction_interval"] = rv.settings.computer.correction_interval;
   js["fault_rotor"] = o.fault_rotor;
   js["fault_factor"] = o.fault_rotor > 0 ? num(o.fault_factor) : nlohmann::ordered_json();
   js["motor_time_constant_s"] = o.motor_tau_s > 0.0 ? num(o.motor_tau_s) : nlohmann::ordered_json();
@@ -612,7 +619,8 @@ int dispatch(const Options& o) {
   if (o.fault_site == "motor") rv.cfg.fault_site = sim::FaultSite::motor;
   rv.settings.paper_preset = rv.preset == "paper";
   rv.settings.altitude = rv.altitude;
-  rv.settings.telemetry_delay_steps = rv.cfg.esc_telemetry ? rv.cfg.telemetry.delay_steps : 0;
+  rv.settings.computer.telemetry_delay_steps = rv.cfg.esc_telemetry ? rv.cfg.telemetry.delay_steps : 0;
+  rv.settings.computer.correction_interval = o.estimator_interval;
   if (o.sigma_rho >= 0.0) rv.settings.sigma_rho = o.sigma_rho;
   if (o.sigma_kappa >= 0.0) rv.settings.sigma_kappa = o.sigma_kappa;
   const auto law = row->make(rv.settings);

@@ -32,22 +32,30 @@ template <typename Scalar>
                                      plus_mixer<Scalar>(v), law_options<Scalar>(altitude));
 }
 
+/// What the laws are told about the flight computer they run on (the defaults: replies of
+/// this instant, the estimator corrected every step).
+struct FlightComputer {
+  int telemetry_delay_steps = 0;  ///< FaultEstimatorParams / IndiGains::telemetry_delay_steps
+  int correction_interval = 1;    ///< FaultEstimatorParams::correction_interval
+};
+
 /// Adaptive FTC, eqs. (28)-(34): Table 2 (`paper`) or the tuned gains and adaptation
 /// rates, with the library's default saturation policy (estimates of saturated rotors held).
 /// `method`: the paper's tracking-error gradient law (default) or the composite law that
 /// adds the fault estimator's prediction error (docs/theory.md §9).
-/// `telemetry_delay_steps`: FaultEstimatorParams::telemetry_delay_steps (the ESC replies' delay).
+/// `computer`: the estimator's telemetry delay and correction interval.
 template <typename Scalar>
 [[nodiscard]] inline AdaptiveFtc<Scalar> make_adaptive(bool paper, bool altitude,
                                                        const AdaptationGains<Scalar>& adaptation,
                                                        AdaptationMethod method = AdaptationMethod::gradient,
                                                        FaultModel model = FaultModel::coupled,
-                                                       int telemetry_delay_steps = 0) noexcept {
+                                                       const FlightComputer& computer = {}) noexcept {
   const VehicleParams<Scalar> v = presets::paper_testbed<Scalar>();
   AdaptiveOptions<Scalar> options{};
   options.method = method;
   options.estimator.model = model;
-  options.estimator.telemetry_delay_steps = telemetry_delay_steps;
+  options.estimator.telemetry_delay_steps = computer.telemetry_delay_steps;
+  options.estimator.correction_interval = computer.correction_interval;
   return AdaptiveFtc<Scalar>(v, paper ? presets::paper_gains<Scalar>() : presets::tuned_gains<Scalar>(), adaptation,
                              plus_mixer<Scalar>(v), law_options<Scalar>(altitude), options);
 }
@@ -76,28 +84,31 @@ template <typename Scalar>
 
 /// INDI (indi.hpp) with presets::tuned_indi, G from the healthy mixer; `adaptive`: the G
 /// estimate of adaptive INDI (presets::tuned_indi_adaptation). U from the tuned
-/// backstepping altitude gains, as the other laws. `telemetry_delay_steps`:
-/// IndiGains::telemetry_delay_steps.
+/// backstepping altitude gains, as the other laws. `computer`: its telemetry delay
+/// (IndiGains::telemetry_delay_steps).
 template <typename Scalar>
-[[nodiscard]] inline IndiAttitude<Scalar> make_indi(bool altitude, bool adaptive, int telemetry_delay_steps = 0) noexcept {
+[[nodiscard]] inline IndiAttitude<Scalar> make_indi(bool altitude, bool adaptive,
+                                                    const FlightComputer& computer = {}) noexcept {
   const VehicleParams<Scalar> v = presets::paper_testbed<Scalar>();
   IndiGains<Scalar> g = presets::tuned_indi<Scalar>();
-  g.telemetry_delay_steps = telemetry_delay_steps;
+  g.telemetry_delay_steps = computer.telemetry_delay_steps;
   return IndiAttitude<Scalar>(v, g, plus_mixer<Scalar>(v), law_options<Scalar>(altitude),
                               presets::tuned_gains<Scalar>(),
                               adaptive ? presets::tuned_indi_adaptation<Scalar>() : indi_no_adaptation<Scalar>());
 }
 
-/// Adaptive INDI with the library's FaultEstimator (default FaultEstimatorParams): G follows
+/// Adaptive INDI with the library's FaultEstimator (default FaultEstimatorParams but the
+/// computer's telemetry delay and correction interval): G follows
 /// the estimator's report, no NLMS.
 template <typename Scalar>
 [[nodiscard]] inline IndiAttitude<Scalar, Estimation::fault_estimator> make_indi_estimator(
-    bool altitude, int telemetry_delay_steps = 0) noexcept {
+    bool altitude, const FlightComputer& computer = {}) noexcept {
   const VehicleParams<Scalar> v = presets::paper_testbed<Scalar>();
   IndiGains<Scalar> g = presets::tuned_indi<Scalar>();
-  g.telemetry_delay_steps = telemetry_delay_steps;
+  g.telemetry_delay_steps = computer.telemetry_delay_steps;
   FaultEstimatorParams<Scalar> e{};
-  e.telemetry_delay_steps = telemetry_delay_steps;
+  e.telemetry_delay_steps = computer.telemetry_delay_steps;
+  e.correction_interval = computer.correction_interval;
   return IndiAttitude<Scalar, Estimation::fault_estimator>(v, g, plus_mixer<Scalar>(v), law_options<Scalar>(altitude),
                                                            presets::tuned_gains<Scalar>(), indi_no_adaptation<Scalar>(),
                                                            e);
