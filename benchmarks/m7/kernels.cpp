@@ -79,13 +79,23 @@ quadftc::AdaptiveOptions<float> composite_options() noexcept {
   o.method = quadftc::AdaptationMethod::composite;
   return o;
 }
+// The same with the estimator corrected every 4th step (FaultEstimatorParams::correction_interval).
+constexpr int kDecimatedInterval = 4;
+quadftc::AdaptiveOptions<float> decimated_options() noexcept {
+  quadftc::AdaptiveOptions<float> o = composite_options();
+  o.estimator.correction_interval = kDecimatedInterval;
+  return o;
+}
 using FullStep = quadftc::AttitudeLoop<float, quadftc::AdaptiveFtc<float>>;
-FullStep full(quadftc::AdaptiveFtc<float>(vehicle, quadftc::presets::tuned_gains<float>(),
-                                          quadftc::presets::tuned_adaptation<float>(), mixer, {},
-                                          composite_options()),
-              quadftc::allocator_params<float>(vehicle),
-              quadftc::RotorOutput<float>(quadftc::presets::paper_pwm<float>(), vehicle), {},
-              2000.0f * quadftc::Constants<float>::deg_to_rad());  // MPU-9250 FS_SEL = 3
+FullStep make_full_step(const quadftc::AdaptiveOptions<float>& options) noexcept {
+  return FullStep(quadftc::AdaptiveFtc<float>(vehicle, quadftc::presets::tuned_gains<float>(),
+                                              quadftc::presets::tuned_adaptation<float>(), mixer, {}, options),
+                  quadftc::allocator_params<float>(vehicle),
+                  quadftc::RotorOutput<float>(quadftc::presets::paper_pwm<float>(), vehicle), {},
+                  2000.0f * quadftc::Constants<float>::deg_to_rad());  // MPU-9250 FS_SEL = 3
+}
+FullStep full = make_full_step(composite_options());
+FullStep full_decimated = make_full_step(decimated_options());
 
 // The paper's pipeline (Sec. 4-5): 9-axis Madgwick, adaptive backstepping with the
 // gradient law of eqs. (29)-(30), allocation, eq. (35) output; no gyro range (the paper has
@@ -243,6 +253,16 @@ QK_DEFINE(full_step) {
                             r.compare_ticks[3]);
 }
 
+// ... and with the estimator's correction every kDecimatedInterval-th step (the average over
+// the calls: one in four corrects).
+QK_DEFINE(full_step_decimated) {
+  const quadftc::ImuSample<float> imu{samples.hover_gyro[i], samples.hover_accel[i], Vec3<float>::Zero(), false};
+  const quadftc::StepResult<float> r =
+      full_decimated.step(imu, quadftc::Setpoint<float>{Quat<float>::Identity(), 0.0f}, 0.001f);
+  sink = static_cast<float>(quadftc::bits(r.status) + r.compare_ticks[0] + r.compare_ticks[1] + r.compare_ticks[2] +
+                            r.compare_ticks[3]);
+}
+
 // The paper's pipeline, AttitudeLoop::step with a 9-axis sample, level setpoint.
 QK_DEFINE(full_step_paper) {
   const quadftc::ImuSample<float> imu{samples.hover_gyro[i], samples.hover_accel[i], samples.hover_mag[i], true};
@@ -278,6 +298,18 @@ QK_DEFINE(fault_estimator) {
       fault_estimator.update(samples.hover_gyro[i], samples.hover_accel[i], samples.allocation[i].omega_sq, 0.001f)));
   consume(fault_estimator.report().theta);
 }
+// ... and corrected every kDecimatedInterval-th step.
+quadftc::FaultEstimatorParams<float> decimated_estimator_params() noexcept {
+  quadftc::FaultEstimatorParams<float> p{};
+  p.correction_interval = kDecimatedInterval;
+  return p;
+}
+quadftc::FaultEstimator<float> fault_estimator_decimated(vehicle, mixer, decimated_estimator_params());
+QK_DEFINE(fault_estimator_decimated) {
+  sink = static_cast<float>(quadftc::bits(fault_estimator_decimated.update(
+      samples.hover_gyro[i], samples.hover_accel[i], samples.allocation[i].omega_sq, 0.001f)));
+  consume(fault_estimator_decimated.report().theta);
+}
 
 StateSizes full_step_state_bytes() noexcept {
   return StateSizes{sizeof(FullStep), sizeof(full.filter()), sizeof(full.controller()), sizeof(full.allocator()),
@@ -303,8 +335,10 @@ const Kernel kernel_table[] = {
     QK_ENTRY_STATE(rotor_output, sizeof(rotor_output)),
     QK_ENTRY_STATE(full_step_paper, sizeof(paper)),
     QK_ENTRY_STATE(full_step, sizeof(full)),
+    QK_ENTRY_STATE(full_step_decimated, sizeof(full_decimated)),
     QK_ENTRY_STATE(indi_step, sizeof(indi)),
     QK_ENTRY_STATE(fault_estimator, sizeof(fault_estimator)),
+    QK_ENTRY_STATE(fault_estimator_decimated, sizeof(fault_estimator_decimated)),
     QK_ENTRY(indi_filters),
 };
 }  // namespace
