@@ -220,8 +220,8 @@ TYPED_TEST(FaultEstimatorTest, StepFaultDetectedOnTheRightRotor) {
 // samples it stands for, the faulted rotor's posterior std after the fault is that of the
 // every-step filter (information per second kept; without the weighting the interval-N filter
 // would believe its measurements N times less: std 7 % and 17 % above it at N = 4 and 16,
-// measured). No start-up window here: its nuisances forget
-// at every correction, so what the faults learn during it is per correction, not per second.
+// measured). No start-up window here: its nuisances forget at every correction, so what the
+// faults learn during it is per correction, not per second.
 TYPED_TEST(FaultEstimatorTest, DecimatedCorrectionKeepsDetectionAndConfidence) {
   using S = TypeParam;
   const int rotor = 2;
@@ -247,7 +247,7 @@ TYPED_TEST(FaultEstimatorTest, DecimatedCorrectionKeepsDetectionAndConfidence) {
         if (s != rotor && t > S(0.2)) max_healthy = std::max(max_healthy, r.theta(s));
       }
       if (t >= onset && std::abs(r.theta(rotor) - S(0.2)) <= S(0.03) && !(within < S(1e9))) within = t - onset;
-      if (t >= S(1) && t < S(1.096)) {  // 96 steps in walking start-up-free flight
+      if (t >= S(1) && t < S(1.096)) {  // 96 steps, filters settled, before the fault
         ++counted;
         if (est.parameters() != last) ++changed;
       }

@@ -848,7 +848,7 @@ class FaultEstimator {
 
   // This step's normalised innovations (y - h) / ref at effectiveness (eta_a, eta_yaw), for a
   // decimated correction's check (estimate()). Out of line: only correction_interval > 1 needs it.
-  QUADFTC_NOINLINE Vec step_innovations(const Vec& eta_a, const Vec& eta_yaw) const noexcept {
+  [[nodiscard]] QUADFTC_NOINLINE Vec step_innovations(const Vec& eta_a, const Vec& eta_yaw) const noexcept {
     return (measured_wrench() - model_wrench(eta_a, eta_yaw)).cwiseQuotient(row_ref_);
   }
 
