@@ -204,4 +204,7 @@ if(QUADFTC_BUILD_TESTS)
   add_test(NAME sim_cli_switching_refuses_aided_attitude
     COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:quadftc-sim>;--controller;switching;--scenario;rotor-loss;--aided-attitude;--out;${sim_out}/bad_switching_aided"
             "-DREGEX=does not fly --aided-attitude" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
+  add_test(NAME sim_cli_switching_refuses_estimator_interval
+    COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:quadftc-sim>;--controller;switching;--scenario;rotor-loss;--estimator-interval;4;--out;${sim_out}/bad_switching_interval"
+            "-DREGEX=does not fly --estimator-interval" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
 endif()

@@ -430,6 +430,7 @@ int run_switching(const Options& o, const std::string& vehicle, const quadftc::s
   if (o.aided_attitude) return refuse("--aided-attitude");
   if (o.telemetry.enabled) return refuse("--esc-telemetry");
   if (o.fault_site != "rotor") return refuse("--fault-site motor");
+  if (o.estimator_interval != 1) return refuse("--estimator-interval (it carries no fault estimator)");
   if (o.sigma_rho >= 0.0 || o.sigma_kappa >= 0.0) return refuse("adaptation gains (its laws do not adapt)");
   const S t_af = std::isfinite(sc.fault_time_s) ? sc.fault_time_s : sc.duration_s;
   const bool x450 = vehicle == "rflysim-x450";
