@@ -524,14 +524,17 @@ class FaultEstimator {
                      Scalar dt_s, Status allocation_status) noexcept {
     if (refused()) return Status::bad_params;
     if (!(dt_s > Scalar(0) && dt_s <= params_.max_dt_s)) return Status::bad_dt;  // NaN fails too
-    if (!all_finite(gyro) || !all_finite(force) || !all_finite(applied)) return Status::estimator_held;
+    if (!detail::all_finite_sum(gyro) || !detail::all_finite_sum(force) || !detail::all_finite_sum(applied)) {
+      return Status::estimator_held;
+    }
     // Telemetry: a rotor whose reply did not arrive (negative, non-finite, above 1e6) has the
     // model's speed this step (docs/theory.md §11.10, "Missing replies").
     const std::uint8_t sampled = measured != nullptr ? detail::sampled_rotors(*measured) : std::uint8_t{0u};
     report_.telemetry_missing = measured != nullptr ? static_cast<std::uint8_t>(~sampled & 0xFu) : std::uint8_t{0u};
     cache_filter(dt_s);
     Vec command;
-    for (int s = 0; s < 4; ++s) command(s) = std::sqrt(applied(s) > Scalar(0) ? applied(s) : Scalar(0));
+    QUADFTC_UNROLL4
+    for (int s = 0; s < 4; ++s) command(s) = detail::sqrt_non_negative(detail::max_of(applied(s), Scalar(0)));
     // Speeds at this instant: the model driven by the command held over the last step.
     // With a zero time constant the speed jumps to the held command at the start of the
     // interval: the trapezoid then sees the held value at both ends (no half-sample delay).
@@ -539,9 +542,11 @@ class FaultEstimator {
     if (!started_) {
       speed_model_ = command;
     } else {
+      const Scalar up = gain_up_, down = gain_down_;  // locals: not reloaded after each store
+      QUADFTC_UNROLL4
       for (int s = 0; s < 4; ++s) {
         const Scalar e = command_prev_(s) - speed_model_(s);
-        const Scalar gain = e > Scalar(0) ? gain_up_ : gain_down_;
+        const Scalar gain = e > Scalar(0) ? up : down;
         if (gain >= Scalar(1)) interval_start(s) = command_prev_(s);
         speed_model_(s) += gain * e;
       }
@@ -590,8 +595,9 @@ class FaultEstimator {
       Vec y = measured_wrench();
       Vec wf = filtered_omega_sq();
       Scalar interval_s = dt_s;
+      Scalar per_sample = Scalar(1);  // 1 / correction_interval, from accumulate()
       const bool decimated = params_.correction_interval > 1;
-      if (!decimated || accumulate(y, wf, interval_s)) estimate(interval_s, y, wf, decimated);
+      if (!decimated || accumulate(y, wf, interval_s, per_sample)) estimate(interval_s, y, wf, per_sample);
     }
     report_.time_s += dt_s;
     detect(measured, sampled, dt_s, pending_steps_ == 0);
@@ -638,7 +644,8 @@ class FaultEstimator {
 
   // One correction of the EKF (docs/theory.md §11.4) over the first n parameters (n = 8:
   // coupled, n = 12: independent), from the filtered wrench rows y and squared speeds wf (their
-  // means over the correction interval, §11.11). Row k of the normalised model has the Jacobian
+  // means over the correction interval, §11.11; per_sample = 1 / correction_interval, 1 when
+  // they are this step's own). Row k of the normalised model has the Jacobian
   //   H_k = theta_h[k] on the four fault entries (theta_alpha; the yaw row of the independent
   //   model: theta_beta), extra0 (row 0, at c) or 1 (rows 1-3, at the bias b_(k-1)),
   // zero elsewhere. The torque rows (1-3) are linear in p, so their Jacobians do not depend
@@ -653,7 +660,7 @@ class FaultEstimator {
   // so the update pass needs no product with P beyond the check pass's P H_k, and P and p are
   // written once. A row with a non-positive or non-finite s is skipped (g_k, f_k. zero), as
   // before. Same result as row-by-row updates up to float rounding.
-  void estimate(Scalar dt_s, const Vec& y, const Vec& wf, bool averaged) noexcept {
+  void estimate(Scalar dt_s, const Vec& y, const Vec& wf, Scalar per_sample) noexcept {
     const int n = parameter_count();
     const int yaw_theta = independent() ? kThetaBeta : 0;  // fault entries of the yaw row
     const bool walking = report_.time_s >= params_.startup_s;
@@ -677,7 +684,6 @@ class FaultEstimator {
     // The row variances of the update: one correction stands for correction_interval samples
     // (docs/theory.md §11.11). The innovation check and the noise learning keep r: the
     // innovation's own variance does not depend on how often it is read.
-    const Scalar per_sample = Scalar(1) / static_cast<Scalar>(params_.correction_interval);
     const Scalar r_update[4] = {r[0] * per_sample, r[1] * per_sample, r[2] * per_sample, r[3] * per_sample};
     // Jacobians and innovations e = (y - h) / ref at the current p. With
     // theta_h[k][s] = -M_ks W_s / ref_k (times c for row 0) the model rows are
@@ -686,12 +692,14 @@ class FaultEstimator {
     Scalar e[4];
     const Vec eta_a = Vec::Ones() - p_.template head<4>();
     const Scalar inv_ref0 = Scalar(1) / row_ref_(0);
+    QUADFTC_UNROLL4
     for (int s = 0; s < 4; ++s) theta_h[0][s] = -p_(kScale) * mixer_(0, s) * wf(s) * inv_ref0;
     const Scalar extra0 = mixer_.row(0).dot(eta_a.cwiseProduct(wf)) * inv_ref0;
     e[0] = y(0) * inv_ref0 - p_(kScale) * extra0;
     const Vec eta_yaw = independent() ? Vec(Vec::Ones() - p_.template segment<4>(kThetaBeta)) : eta_a;
     for (int row = 1; row < 4; ++row) {
       const Scalar inv_ref = Scalar(1) / row_ref_(row);
+      QUADFTC_UNROLL4
       for (int s = 0; s < 4; ++s) theta_h[row][s] = -mixer_(row, s) * wf(s) * inv_ref;
       const Vec& eta = row == 3 ? eta_yaw : eta_a;
       e[row] = y(row) * inv_ref + theta_h[row][0] * eta(0) + theta_h[row][1] * eta(1) + theta_h[row][2] * eta(2) +
@@ -702,7 +710,7 @@ class FaultEstimator {
     // stand for (it is smaller, and by a different factor for each row), and learning it
     // would reweigh the rows (docs/theory.md §11.11).
     Scalar e_check[4] = {e[0], e[1], e[2], e[3]};
-    if (averaged) {
+    if (per_sample < Scalar(1)) {
       const Vec now = step_innovations(eta_a, eta_yaw);
       for (int k = 0; k < 4; ++k) e_check[k] = now(k);
     }
@@ -827,10 +835,11 @@ class FaultEstimator {
   }
 
   // correction_interval > 1: adds this step to the interval's sums; on its last step replaces
-  // (y, wf, h) by the interval's means and length, clears the sums and returns true.
+  // (y, wf, h) by the interval's means and length, sets per_sample to 1 / correction_interval,
+  // clears the sums and returns true.
   // The means, not the last sample: the torque rows' filtered omega_dot falls off only as
   // 1 / f above the filter's band, and sampling it every N-th step would alias that noise.
-  QUADFTC_NOINLINE bool accumulate(Vec& y, Vec& wf, Scalar& h) noexcept {
+  QUADFTC_NOINLINE bool accumulate(Vec& y, Vec& wf, Scalar& h, Scalar& per_sample) noexcept {
     pending_dt_ += h;
     wrench_sum_ += y;
     speed_sum_ += wf;
@@ -839,6 +848,7 @@ class FaultEstimator {
     y = wrench_sum_ * inv_steps;
     wf = speed_sum_ * inv_steps;
     h = pending_dt_;
+    per_sample = inv_steps;
     pending_dt_ = Scalar(0);
     pending_steps_ = 0;
     wrench_sum_.setZero();
@@ -857,12 +867,15 @@ class FaultEstimator {
   // report projects onto Theta); each variance capped at its prior (row and column scaled, which
   // keeps P positive semi-definite and symmetric).
   void project(int n) noexcept {
+    // Branch-free clamps (a NaN gives the lower bound, as clamp()), the bounds in locals.
+    const Scalar top = params_.theta_max, bias_top = params_.bias_max;
+    const bool coupled = !independent();
     for (int s = 0; s < 4; ++s) {
-      p_(s) = clamp(p_(s), -params_.theta_max, params_.theta_max);
-      p_(kThetaBeta + s) = independent() ? clamp(p_(kThetaBeta + s), -params_.theta_max, params_.theta_max) : p_(s);
+      p_(s) = detail::clamp_branchless(p_(s), -top, top);
+      p_(kThetaBeta + s) = coupled ? p_(s) : detail::clamp_branchless(p_(kThetaBeta + s), -top, top);
     }
-    p_(kScale) = clamp(p_(kScale), params_.scale_min, params_.scale_max);
-    for (int i = 0; i < 3; ++i) p_(kBias + i) = clamp(p_(kBias + i), -params_.bias_max, params_.bias_max);
+    p_(kScale) = detail::clamp_branchless(p_(kScale), params_.scale_min, params_.scale_max);
+    for (int i = 0; i < 3; ++i) p_(kBias + i) = detail::clamp_branchless(p_(kBias + i), -bias_top, bias_top);
     // Each variance against its prior (the priors in locals: the stores to P would otherwise
     // reload the settings).
     const Scalar priors[3] = {prior_var(0), prior_var(kScale), prior_var(kBias)};
@@ -893,22 +906,25 @@ class FaultEstimator {
     return sd * sd;
   }
 
-  // Confidence of fault entry i (theta_alpha or theta_beta).
-  [[nodiscard]] Scalar confidence_of(int i) const noexcept {
-    const Scalar prior = prior_var(0);
+  // Confidence of fault entry i (theta_alpha or theta_beta): 1 - sqrt(P_ii / prior), in
+  // [0, 1] (a NaN ratio counts as 0); 1 with a zero prior. prior = prior_var(0).
+  [[nodiscard]] Scalar confidence_of(int i, Scalar prior) const noexcept {
     if (!(prior > Scalar(0))) return Scalar(1);
     const Scalar ratio = cov_(i, i) / prior;
-    return clamp(Scalar(1) - std::sqrt(clamp(ratio, Scalar(0), Scalar(1))), Scalar(0), Scalar(1));
+    return Scalar(1) - detail::sqrt_non_negative(detail::clamp_branchless(ratio, Scalar(0), Scalar(1)));
   }
 
   void fill_report() noexcept {
+    const Scalar top = params_.theta_max;
+    const Scalar prior = prior_var(0);
+    const bool coupled = !independent();
     for (int s = 0; s < 4; ++s) {
-      report_.theta(s) = clamp(p_(s), Scalar(0), params_.theta_max);
-      report_.theta_drag(s) = independent() ? clamp(p_(kThetaBeta + s), Scalar(0), params_.theta_max) : report_.theta(s);
-    }
-    for (int s = 0; s < 4; ++s) {
-      report_.confidence(s) = confidence_of(s);
-      report_.confidence_drag(s) = independent() ? confidence_of(kThetaBeta + s) : report_.confidence(s);
+      const Scalar theta = detail::clamp_branchless(p_(s), Scalar(0), top);
+      const Scalar confidence = confidence_of(s, prior);
+      report_.theta(s) = theta;
+      report_.confidence(s) = confidence;
+      report_.theta_drag(s) = coupled ? theta : detail::clamp_branchless(p_(kThetaBeta + s), Scalar(0), top);
+      report_.confidence_drag(s) = coupled ? confidence : confidence_of(kThetaBeta + s, prior);
     }
     report_.thrust_scale = p_(kScale);
     for (int i = 0; i < 3; ++i) report_.torque_bias_nm(i) = p_(kBias + i) * row_ref_(1 + i);
@@ -1075,29 +1091,39 @@ class FaultEstimator {
 
   void detect(const Vec* measured, std::uint8_t sampled, Scalar dt_s, bool refill) noexcept {
     if (refill) fill_report();
+    // The settings and the report's bits in locals: the stores to the timers and the report
+    // would otherwise reload them for every rotor.
+    const Scalar detect_at = params_.detect_threshold, release_at = params_.release_threshold;
+    const Scalar persist = params_.persistence_s, min_confidence = params_.min_confidence;
+    const Scalar loss_at = params_.loss_theta_fraction * params_.theta_max;
+    const Scalar now = report_.time_s;
+    std::uint8_t detected = report_.detected;
     std::uint8_t low = 0u;
     std::uint8_t loss = 0u;
     for (int s = 0; s < 4; ++s) {
       const auto bit = static_cast<std::uint8_t>(1u << static_cast<unsigned>(s));
       const Scalar th = report_.theta(s);
-      const bool confident = report_.confidence(s) >= params_.min_confidence;
-      if (report_.confidence_drag(s) < params_.min_confidence || !confident) low = static_cast<std::uint8_t>(low | bit);
-      above_s_(s) = (th >= params_.detect_threshold && confident) ? above_s_(s) + dt_s : Scalar(0);
-      below_s_(s) = th < params_.release_threshold ? below_s_(s) + dt_s : Scalar(0);
-      const bool was = (report_.detected & bit) != 0u;
-      if (!was && above_s_(s) >= params_.persistence_s) {
-        report_.detected = static_cast<std::uint8_t>(report_.detected | bit);
-        report_.detect_time_s(s) = report_.time_s;
-      } else if (was && below_s_(s) >= params_.persistence_s) {
-        report_.detected = static_cast<std::uint8_t>(report_.detected & ~bit);
+      const bool confident = report_.confidence(s) >= min_confidence;
+      if (report_.confidence_drag(s) < min_confidence || !confident) low = static_cast<std::uint8_t>(low | bit);
+      const Scalar above = (th >= detect_at && confident) ? above_s_(s) + dt_s : Scalar(0);
+      const Scalar below = th < release_at ? below_s_(s) + dt_s : Scalar(0);
+      above_s_(s) = above;
+      below_s_(s) = below;
+      const bool was = (detected & bit) != 0u;
+      if (!was && above >= persist) {
+        detected = static_cast<std::uint8_t>(detected | bit);
+        report_.detect_time_s(s) = now;
+      } else if (was && below >= persist) {
+        detected = static_cast<std::uint8_t>(detected & ~bit);
       }
-      bool lost = th >= params_.loss_theta_fraction * params_.theta_max;
+      bool lost = th >= loss_at;
       if (measured != nullptr && (sampled & bit) != 0u) {
         const Scalar modelled = speed_model_(s);
         lost = lost || (modelled > Scalar(0) && std::abs((*measured)(s)) < params_.loss_speed_fraction * modelled);
       }
       if (lost) loss = static_cast<std::uint8_t>(loss | bit);
     }
+    report_.detected = detected;
     report_.low_confidence = low;
     report_.complete_loss = loss;
   }
