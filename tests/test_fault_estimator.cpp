@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <random>
 #include <string>
 
 #include "quadftc/adaptive_ftc.hpp"
@@ -291,6 +292,75 @@ TYPED_TEST(FaultEstimatorTest, IndependentModelReportsUnseenDragAsLowConfidence)
   std::printf("confidence thrust %.3f, drag %.3f\n", static_cast<double>(r.confidence(0)),
               static_cast<double>(r.confidence_drag(0)));
   EXPECT_GT(r.confidence.minCoeff(), S(0.9));
+}
+
+// The report's isolation QP (docs/theory.md §11.7), detail::nearest_non_negative: on random
+// instances its answer is feasible, lies on p + span(n0, n1), and no feasible point of a fine
+// grid over every x that could do better is nearer 0 (the grid is the reference: it knows
+// nothing of active sets or multipliers). When it finds nothing, the grid finds no feasible
+// point either.
+TYPED_TEST(FaultEstimatorTest, IsolationQpFindsTheNearestFeasiblePoint) {
+  using S = TypeParam;
+  std::mt19937 rng{2024u};
+  std::uniform_real_distribution<double> offset(-0.4, 0.6), direction(-1.0, 1.0);
+  int found = 0, on_a_bound = 0, empty = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    Vec4<S> pv, n0, n1;
+    for (int s = 0; s < 4; ++s) {
+      pv(s) = static_cast<S>(offset(rng));
+      n0(s) = static_cast<S>(direction(rng));
+      n1(s) = static_cast<S>(direction(rng));
+    }
+    Vec4<S> t = Vec4<S>::Constant(S(7));
+    const bool ok = quadftc::detail::nearest_non_negative(pv, n0, n1, t);
+    // The reference, in double: x on a 241 x 241 grid over |x_j| <= R, where R bounds every x
+    // with |p + N x| <= |p| + 1 (through the smallest singular value of N = [n0 n1]).
+    const Eigen::Matrix<double, 4, 2> N = (Eigen::Matrix<double, 4, 2>() << n0.template cast<double>(),
+                                           n1.template cast<double>()).finished();
+    const Eigen::Vector4d p = pv.template cast<double>();
+    const double sigma = Eigen::JacobiSVD<Eigen::Matrix<double, 4, 2>>(N).singularValues()(1);
+    ASSERT_GT(sigma, 1e-3) << trial;
+    const double radius = (p.norm() + 1.0) / sigma + p.norm() / sigma;
+    // Then twice a 41 x 41 grid over +-2 cells around the best feasible point so far.
+    double grid_best = std::numeric_limits<double>::infinity();
+    Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+    double half = radius;
+    for (const int side : {241, 41, 41}) {
+      const Eigen::Vector2d around = centre;
+      for (int a = 0; a < side; ++a) {
+        for (int b = 0; b < side; ++b) {
+          const Eigen::Vector2d x = around + half * Eigen::Vector2d(2.0 * a / (side - 1) - 1.0, 2.0 * b / (side - 1) - 1.0);
+          const Eigen::Vector4d c = p + N * x;
+          if (c.minCoeff() >= 0.0 && c.squaredNorm() < grid_best) {
+            grid_best = c.squaredNorm();
+            centre = x;
+          }
+        }
+      }
+      half = 4.0 * half / (side - 1);
+    }
+    if (!ok) {
+      EXPECT_EQ(t, Vec4<S>::Constant(S(7))) << trial;  // unchanged
+      EXPECT_EQ(grid_best, std::numeric_limits<double>::infinity()) << trial;
+      ++empty;
+      continue;
+    }
+    ++found;
+    const Eigen::Vector4d td = t.template cast<double>();
+    const double tol = static_cast<double>(per_type<S>(2e-5, 1e-9));
+    EXPECT_GE(td.minCoeff(), -1e-4) << trial;
+    // On p + span(N): the least-squares residual of t - p in N's columns.
+    const Eigen::Vector2d x = N.colPivHouseholderQr().solve(td - p);
+    EXPECT_LT((p + N * x - td).norm(), tol) << trial;
+    EXPECT_LE(td.squaredNorm(), grid_best + tol) << trial;
+    if (td.minCoeff() < 1e-6) ++on_a_bound;
+  }
+  std::printf("isolation QP: %d found (%d with an active constraint), %d without a feasible point\n", found,
+              on_a_bound, empty);
+  // The instances exercise every branch: interior, active constraints and empty sets.
+  EXPECT_GT(on_a_bound, 20);
+  EXPECT_GT(found - on_a_bound, 5);
+  EXPECT_GT(empty, 5);
 }
 
 // Measured speed ~0 while commanded: complete loss flagged from telemetry at once.

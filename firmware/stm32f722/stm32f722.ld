@@ -65,12 +65,14 @@ SECTIONS
    * gradient-law update of the estimator image's AdaptiveFtc, which that image never runs:
    * it flies the composite law (AdaptationMethod::automatic), whose update is adapt_general.
    * And the telemetry blend and lag identification the estimator calls (detail/speed_blend.hpp),
-   * which run only with ESC telemetry. */
+   * which run only with ESC telemetry, and the QP of the report's isolation
+   * (detail::nearest_non_negative, called only from the cold FaultEstimator::isolate). */
   .text_flash_path :
   {
     *(.text._ZN7quadftc14FaultEstimator* .text._ZNK7quadftc14FaultEstimator*)
     *(.text._ZN7quadftc6detail10SpeedBlend* .text._ZNK7quadftc6detail10SpeedBlend*)
     *(.text._ZN7quadftc6detail9DelayLine*)
+    *(.text._ZN7quadftc6detail20nearest_non_negative*)
     *(.text._ZN7quadftc11AdaptiveFtcIfLNS_10EstimationE1EE14adapt_gradient*)
     *(.text._ZN5Eigen8internal29general_matrix_vector_product*)
     *(.text._ZNK7quadftc9AllocatorIfE3fit* .text._ZNK7quadftc9AllocatorIfE18allocate_saturated*)

@@ -296,6 +296,67 @@ struct FaultReport {
   bool yaw_limited = false;                         ///< yaw demand not allocated
 };
 
+namespace detail {
+
+/// The point t = p + x0 n0 + x1 n1 nearest 0 with t >= 0 (each entry to -1e-4, the rounding
+/// of an active constraint): min |t|^2, a convex QP in the two unknowns x (docs/theory.md
+/// §11.7). With G = [n0 n1]^T [n0 n1] positive definite it is strictly convex, so its one KKT
+/// point is the minimum: the unconstrained minimum u when it is feasible, else the first
+/// feasible point with one constraint i active where u violates i (its multiplier is then
+/// positive), else the feasible vertex of two active constraints of least |t|. Returns false
+/// (t unchanged) when G is singular or not finite, or no candidate is feasible.
+template <typename Scalar>
+[[nodiscard]] inline bool nearest_non_negative(const Vec4<Scalar>& p, const Vec4<Scalar>& n0, const Vec4<Scalar>& n1,
+                                               Vec4<Scalar>& t) noexcept {
+  const Scalar g00 = n0.squaredNorm(), g01 = n0.dot(n1), g11 = n1.squaredNorm();
+  const Scalar det = g00 * g11 - g01 * g01;
+  if (!(det > Scalar(0)) || !std::isfinite(det)) return false;
+  const Scalar inv_det = Scalar(1) / det;
+  const Scalar b0 = -n0.dot(p), b1 = -n1.dot(p);
+  Scalar best_cost = std::numeric_limits<Scalar>::infinity();
+  // Candidate x: kept when feasible (a NaN fails both tests) and cheaper.
+  const auto consider = [&](Scalar x0, Scalar x1) noexcept {
+    Scalar cost = Scalar(0);
+    Vec4<Scalar> c;
+    for (int s = 0; s < 4; ++s) {
+      c(s) = p(s) + x0 * n0(s) + x1 * n1(s);
+      if (!(c(s) >= Scalar(-1e-4))) return false;
+      cost += c(s) * c(s);
+    }
+    if (!(cost < best_cost)) return true;
+    best_cost = cost;
+    t = c;
+    return true;
+  };
+  const Scalar u0 = (g11 * b0 - g01 * b1) * inv_det, u1 = (g00 * b1 - g01 * b0) * inv_det;
+  if (consider(u0, u1)) return true;
+  // One active constraint: x = u + G^-1 a_i lambda with a_i . x = -p_i, a_i = (n0_i, n1_i);
+  // the multiplier is 2 lambda, positive exactly where u violates constraint i.
+  for (int i = 0; i < 4; ++i) {
+    const Scalar a0 = n0(i), a1 = n1(i);
+    const Scalar h0 = (g11 * a0 - g01 * a1) * inv_det, h1 = (g00 * a1 - g01 * a0) * inv_det;
+    const Scalar den = a0 * h0 + a1 * h1;
+    const Scalar violation = -p(i) - a0 * u0 - a1 * u1;
+    if (den > Scalar(0) && violation > Scalar(0)) {
+      const Scalar lambda = violation / den;
+      if (consider(u0 + lambda * h0, u1 + lambda * h1)) return true;
+    }
+  }
+  // Two active constraints i, k: the vertex a_i . x = -p_i, a_k . x = -p_k.
+  for (int i = 0; i < 4; ++i) {
+    const Scalar a0 = n0(i), a1 = n1(i);
+    for (int k = i + 1; k < 4; ++k) {
+      const Scalar d = a0 * n1(k) - a1 * n0(k);
+      if (std::abs(d) <= Scalar(1e-6) * (std::abs(a0 * n1(k)) + std::abs(a1 * n0(k)))) continue;
+      const Scalar inv_d = Scalar(1) / d;
+      (void)consider((p(k) * a1 - p(i) * n1(k)) * inv_d, (p(i) * n0(k) - p(k) * a0) * inv_d);
+    }
+  }
+  return best_cost < std::numeric_limits<Scalar>::infinity();
+}
+
+}  // namespace detail
+
 /// The estimator. Invariants: parameters inside their box, covariance symmetric with each
 /// variance in [0, prior]; every output finite; no heap.
 template <typename Scalar>
@@ -964,9 +1025,10 @@ class FaultEstimator {
     // (>= release_threshold) than the coupled model's own nearest point with theta >= 0 (the
     // fit shifted along n0 alone, the yaw row kept), and with at least one. So a coupled
     // point with at most one faulted rotor ends it here, before the QP.
-    const auto faults = [this](const Vec& t) noexcept {
+    const Scalar release = params_.release_threshold;
+    const auto faults = [release](const Vec& t) noexcept {
       int count = 0;
-      for (int s = 0; s < 4; ++s) count += t(s) >= params_.release_threshold ? 1 : 0;
+      for (int s = 0; s < 4; ++s) count += t(s) >= release ? 1 : 0;
       return count;
     };
     Scalar lo = -std::numeric_limits<Scalar>::infinity(), hi = std::numeric_limits<Scalar>::infinity();
@@ -982,51 +1044,9 @@ class FaultEstimator {
     // with at least one faulted rotor needs fewer.
     const int coupled_faults = lo <= hi ? faults(pa + clamp(-n0.dot(pa) / g00, lo, hi) * n0) : 5;
     if (coupled_faults <= 1) return false;
-    // min |pa + N x|^2 subject to pa + N x >= 0: a convex QP in two unknowns, solved by
-    // trying every active set of at most two constraints and keeping the feasible one of
-    // least cost (the optimum is one of them; a feasible unconstrained minimum is it).
-    const Scalar g01 = n0.dot(n1), g11 = n1.squaredNorm();
-    const Scalar det = g00 * g11 - g01 * g01;
-    if (!(det > Scalar(0)) || !std::isfinite(det)) return false;
-    const Scalar inv_det = Scalar(1) / det;
-    const Scalar b0 = -n0.dot(pa), b1 = -n1.dot(pa);
-    Scalar best_cost = std::numeric_limits<Scalar>::infinity();
-    Vec best = pa;
-    // Candidate x: kept when feasible (a NaN fails both tests) and cheaper.
-    const auto consider = [&](Scalar x0, Scalar x1) noexcept {
-      Scalar cost = Scalar(0);
-      Vec t;
-      for (int s = 0; s < 4; ++s) {
-        t(s) = pa(s) + x0 * n0(s) + x1 * n1(s);
-        if (!(t(s) >= Scalar(-1e-4))) return false;
-        cost += t(s) * t(s);
-      }
-      if (!(cost < best_cost)) return true;
-      best_cost = cost;
-      best = t;
-      return true;
-    };
-    const Scalar u0 = (g11 * b0 - g01 * b1) * inv_det, u1 = (g00 * b1 - g01 * b0) * inv_det;
-    if (!consider(u0, u1)) {
-      for (int i = 0; i < 4; ++i) {
-        // One active constraint: x = u + G^-1 a_i lambda with a_i . x = -pa_i.
-        const Scalar a0 = n0(i), a1 = n1(i);
-        const Scalar h0 = (g11 * a0 - g01 * a1) * inv_det, h1 = (g00 * a1 - g01 * a0) * inv_det;
-        const Scalar den = a0 * h0 + a1 * h1;
-        if (den > Scalar(0)) {
-          const Scalar lambda = (-pa(i) - a0 * u0 - a1 * u1) / den;
-          (void)consider(u0 + lambda * h0, u1 + lambda * h1);
-        }
-        // Two active constraints i, j: the vertex a_i . x = -pa_i, a_j . x = -pa_j.
-        for (int k = i + 1; k < 4; ++k) {
-          const Scalar d = a0 * n1(k) - a1 * n0(k);
-          if (std::abs(d) <= Scalar(1e-6) * (std::abs(a0 * n1(k)) + std::abs(a1 * n0(k)))) continue;
-          const Scalar inv_d = Scalar(1) / d;
-          (void)consider((pa(k) * a1 - pa(i) * n1(k)) * inv_d, (pa(i) * n0(k) - pa(k) * a0) * inv_d);
-        }
-      }
-    }
-    if (!(best_cost < std::numeric_limits<Scalar>::infinity())) return false;
+    // The nearest thrust part with theta >= 0 along the two unseen directions.
+    Vec best;
+    if (!detail::nearest_non_negative(pa, n0, n1, best)) return false;
     const Vec theta_a = best.cwiseMax(Scalar(0)).cwiseMin(params_.theta_max);
     const int isolated_faults = faults(theta_a);
     if (isolated_faults == 0 || isolated_faults >= coupled_faults) return false;
@@ -1050,7 +1070,7 @@ class FaultEstimator {
       int s = 0;
       order_key.maxCoeff(&s);
       order_key(s) = -std::numeric_limits<Scalar>::infinity();
-      if (yaw_w(s) == Scalar(0) || theta_a(s) < params_.release_threshold) continue;
+      if (yaw_w(s) == Scalar(0) || theta_a(s) < release) continue;
       const Scalar delta = clamp(rest / yaw_w(s), -theta_a(s), params_.theta_max - theta_a(s));
       theta_b(s) = theta_a(s) + delta;
       rest -= yaw_w(s) * delta;
@@ -1060,11 +1080,10 @@ class FaultEstimator {
     report_.theta_drag = theta_b;
     // The yaw row cannot tell apart rotors that spin the same way: the drag part of every
     // rotor sharing the yaw sign of a changed one is unidentified (confidence 0).
-    for (int s = 0; s < 4; ++s) {
-      for (int k = 0; k < 4; ++k) {
-        if ((changed & (1u << static_cast<unsigned>(k))) != 0u && yaw_w(s) * yaw_w(k) > Scalar(0)) {
-          report_.confidence_drag(s) = Scalar(0);
-        }
+    for (int k = 0; k < 4; ++k) {
+      if ((changed & (1u << static_cast<unsigned>(k))) == 0u) continue;
+      for (int s = 0; s < 4; ++s) {
+        if (yaw_w(s) * yaw_w(k) > Scalar(0)) report_.confidence_drag(s) = Scalar(0);
       }
     }
     return true;
