@@ -8,6 +8,7 @@
 
 #include "quadftc/fault_estimator.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <cstdio>
@@ -314,13 +315,16 @@ TYPED_TEST(FaultEstimatorTest, IsolationQpFindsTheNearestFeasiblePoint) {
     Vec4<S> t = Vec4<S>::Constant(S(7));
     const bool ok = quadftc::detail::nearest_non_negative(pv, n0, n1, t);
     // The reference, in double: x on a 241 x 241 grid over |x_j| <= R, where R bounds every x
-    // with |p + N x| <= |p| + 1 (through the smallest singular value of N = [n0 n1]).
+    // with |p + N x| <= reach (through the smallest singular value of N = [n0 n1]): reach is
+    // |t| when a point was found, so the box holds every x that could do better (and at least
+    // |p| + 1).
     const Eigen::Matrix<double, 4, 2> N = (Eigen::Matrix<double, 4, 2>() << n0.template cast<double>(),
                                            n1.template cast<double>()).finished();
     const Eigen::Vector4d p = pv.template cast<double>();
     const double sigma = Eigen::JacobiSVD<Eigen::Matrix<double, 4, 2>>(N).singularValues()(1);
     ASSERT_GT(sigma, 1e-3) << trial;
-    const double radius = (p.norm() + 1.0) / sigma + p.norm() / sigma;
+    const double reach = std::max(p.norm() + 1.0, ok ? static_cast<double>(t.norm()) : 0.0);
+    const double radius = (reach + p.norm()) / sigma;
     // Then twice a 41 x 41 grid over +-2 cells around the best feasible point so far.
     double grid_best = std::numeric_limits<double>::infinity();
     Eigen::Vector2d centre = Eigen::Vector2d::Zero();
