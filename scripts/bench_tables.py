@@ -6,7 +6,7 @@
   python3 scripts/bench_tables.py --write docs/benchmarks.md   # replace the generated block
 
 The M7 numbers come from the ctest tests of the m7 preset (scripts/m7.sh): bench.jsonl
-(m7_bench: instructions per call, text and state bytes) and cycles.jsonl (m7_trace: one traced
+(m7_bench: instructions per call, the worst call, text and state bytes) and cycles.jsonl (m7_trace: one traced
 call). Targets and budgets come from benchmarks/m7/budgets.json. The host file is the output of
   quadftc_bench_host --benchmark_repetitions=N --benchmark_format=json --benchmark_out=FILE
 (mean and standard deviation of the repetitions are shown when present).
@@ -47,16 +47,17 @@ def m7_tables(results, budgets):
     if not bench:
         sys.exit(f"bench_tables: no kernel lines in {results}/bench.jsonl (run scripts/m7.sh first)")
     spec = budgets.get("kernels", {})
-    lines = ["| Kernel | Instructions / call | text bytes | state bytes | Traced: instr. | VDIV | VSQRT | "
+    lines = ["| Kernel | Instructions / call | Worst call | text bytes | state bytes | Traced: instr. | VDIV | VSQRT | "
              "Est. cycles | Target (instructions) | Budget |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|---|---|"]
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---|"]
     for name, b in bench.items():
         c = cycles.get(name, {})
         s = spec.get(name, {})
         n = b["instructions_per_call"]
         target = s.get("target", {}).get("instructions_per_call")
         budget = s.get("budget", {}).get("instructions_per_call")
-        lines.append(f"| `{name}` | {n:,} | {b['text_bytes']:,} | {b.get('state_bytes', 0):,} | "
+        worst = b.get("worst_call_instructions")
+        lines.append(f"| `{name}` | {n:,} | {'-' if worst is None else f'{worst:,}'} | {b['text_bytes']:,} | {b.get('state_bytes', 0):,} | "
                      f"{c.get('traced_instructions', '-')} | {c.get('vdiv', '-')} | {c.get('vsqrt', '-')} | "
                      f"{c.get('estimated_cycles', '-')} | {verdict(n, target)} | {verdict(n, budget)} |")
     size_lines = ["", "| Kernel | code (text bytes) | target | state bytes | target |", "|---|---:|---|---:|---|"]

@@ -272,6 +272,55 @@ TYPED_TEST(FaultEstimatorTest, DecimatedCorrectionKeepsDetectionAndConfidence) {
   }
 }
 
+// With N > 1 the report follows the correction by one step (docs/theory.md §11.11), so that no
+// step pays for both: on the step whose parameters changed, the report is still the previous
+// one; on the next it is the new estimates projected onto Theta. With N = 1 the report is the
+// step's own. Equal loss (no isolation), so the reference is clamp(p_s, 0, theta_max).
+TYPED_TEST(FaultEstimatorTest, DecimatedReportFollowsTheCorrectionByOneStep) {
+  using S = TypeParam;
+  const int rotor = 1;
+  Vec4<S> eta = Vec4<S>::Ones();
+  eta(rotor) = S(0.75);
+  typename TestFixture::Flight f{this->vehicle.mass_kg, eta, Vec3<S>::Zero(), S(1), S(0.02)};
+  for (const int n : {1, 4}) {
+    FaultEstimatorParams<S> p = this->no_lag();
+    p.correction_interval = n;
+    FaultEstimator<S> est(this->vehicle, this->M, p);
+    const auto projected = [&](const typename FaultEstimator<S>::ParamVec& q) {
+      Vec4<S> t;
+      for (int s = 0; s < 4; ++s) t(s) = std::min(std::max(q(s), S(0)), p.theta_max);
+      return t;
+    };
+    typename FaultEstimator<S>::ParamVec last = est.parameters();
+    Vec4<S> last_theta = est.report().theta;
+    bool due = false;
+    int corrections = 0, visible = 0, next_step = 0, mismatched = 0;
+    this->fly(est, f, S(2), [&](S, const auto&, const Vec4<S>&, const Vec4<S>&) {
+      const auto& r = est.report();
+      ASSERT_FALSE(r.unequal_loss);
+      const bool changed = est.parameters() != last;
+      if (due) {
+        ++next_step;
+        if (r.theta != projected(last)) ++mismatched;
+      }
+      if (changed) {
+        ++corrections;
+        if (projected(est.parameters()) != projected(last)) ++visible;  // the report has to move
+        if (n == 1 && r.theta != projected(est.parameters())) ++mismatched;
+        if (n > 1 && r.theta != last_theta) ++mismatched;
+      }
+      due = n > 1 && changed;
+      last = est.parameters();
+      last_theta = r.theta;
+    });
+    std::printf("interval %d: %d corrections (%d move the report), report checked on the next step %d\n", n,
+                corrections, visible, next_step);
+    EXPECT_GT(visible, 100) << n;
+    EXPECT_EQ(mismatched, 0) << n;
+    EXPECT_EQ(next_step, n > 1 ? corrections : 0) << n;
+  }
+}
+
 // The independent model: a drag-only fault on rotor 1 with roll/pitch excitation: the thrust
 // parts stay healthy; the drag parts of rotors 1 and 3 (same spin) cannot be told apart by the
 // yaw row alone, so they are regularised toward the (healthy) coupled values and reported

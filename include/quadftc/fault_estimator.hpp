@@ -527,6 +527,7 @@ class FaultEstimator {
     above_s_.setZero();
     below_s_.setZero();
     unequal_ = false;
+    report_due_ = false;
     noise_floor_(0) = params_.thrust_noise_std * params_.thrust_noise_std;
     noise_floor_.template tail<3>().setConstant(params_.torque_noise_std * params_.torque_noise_std);
     noise_var_ = noise_floor_;
@@ -626,7 +627,9 @@ class FaultEstimator {
       input_prev_ = u;
       started_ = true;
       filters_ready_ = true;
-      // A correction interval spans no gap: its sums restart with the filters.
+      // A correction interval spans no gap: its sums restart with the filters. (The same
+      // four lines as in accumulate(): a shared helper changed GCC's inlining of the EKF's
+      // Eigen loops and moved 696 B into the firmware's ITCM, firmware/stm32f722/README.md.)
       pending_dt_ = Scalar(0);
       pending_steps_ = 0;
       wrench_sum_.setZero();
@@ -648,7 +651,10 @@ class FaultEstimator {
       }
     }
     // The correction every correction_interval-th step, with the time since the last one
-    // (docs/theory.md §11.11); the report is refilled whenever no correction is pending.
+    // (docs/theory.md §11.11). The report is refilled from the estimates every step at N = 1;
+    // at N > 1 on the step after each correction, so that no step pays for both.
+    const bool decimated = params_.correction_interval > 1;
+    bool corrected = false;
     if (settle_left_s_ > Scalar(0)) {
       settle_left_s_ -= dt_s;
     } else {
@@ -657,11 +663,13 @@ class FaultEstimator {
       Vec wf = filtered_omega_sq();
       Scalar interval_s = dt_s;
       Scalar per_sample = Scalar(1);  // 1 / correction_interval, from accumulate()
-      const bool decimated = params_.correction_interval > 1;
-      if (!decimated || accumulate(y, wf, interval_s, per_sample)) estimate(interval_s, y, wf, per_sample);
+      corrected = !decimated || accumulate(y, wf, interval_s, per_sample);
+      if (corrected) estimate(interval_s, y, wf, per_sample);
     }
     report_.time_s += dt_s;
-    detect(measured, sampled, dt_s, pending_steps_ == 0);
+    const bool refill = !decimated || report_due_;
+    report_due_ = decimated && corrected;
+    detect(measured, sampled, dt_s, refill);
     report_.authority_exceeded = has(allocation_status, Status::thrust_reduced | Status::roll_pitch_reduced);
     report_.yaw_limited = has(allocation_status, Status::yaw_reduced);
     return report_.telemetry_missing != 0u ? Status::telemetry_missing : Status::ok;
@@ -1176,6 +1184,7 @@ class FaultEstimator {
   Vec speed_sum_ = Vec::Zero();
   bool filters_ready_ = false;
   bool unequal_ = false;
+  bool report_due_ = false;  // correction_interval > 1: the last step corrected, the report follows
   Scalar ad11_{}, ad12_{}, ad21_{}, ad22_{}, bd1_{}, bd2_{};
   Scalar gain_up_ = Scalar(1);
   Scalar nominal_gain_up_ = Scalar(1);    // at the configured time constants

@@ -49,7 +49,10 @@ int main() {
 }
 """
 
-METRICS = ("instructions_per_call", "text_bytes", "state_bytes")
+METRICS = ("instructions_per_call", "worst_call_instructions", "text_bytes", "state_bytes")
+# The worst call is read in whole SysTick ticks (benchmarks/m7/bench_main.cpp): one tick more
+# than the baseline is the measurement's resolution, not a regression.
+SLACK = {"worst_call_instructions": 40}
 
 
 def fail(message):
@@ -201,14 +204,15 @@ def cmd_gate(args):
         for metric in METRICS:
             value = int(bench[kernel].get(metric, 0))
             base = int(baseline[kernel].get(metric, 0))
-            limit = int(base * (1.0 + tolerance / 100.0))
+            limit = int(base * (1.0 + tolerance / 100.0)) + SLACK.get(metric, 0)
             budget = spec.get("budget", {}).get(metric)
             target = spec.get("target", {}).get(metric)
             waiver = spec.get("waived", {}).get(metric)
             verdict = []
             if value > limit:
                 verdict.append(f"FAIL +{100.0 * (value - base) / base if base else float('inf'):.1f} % over baseline")
-                failures.append(f"{kernel} {metric}: {value} > baseline {base} + {tolerance:g} % = {limit}")
+                slack = f" + {SLACK[metric]}" if metric in SLACK else ""
+                failures.append(f"{kernel} {metric}: {value} > baseline {base} + {tolerance:g} %{slack} = {limit}")
             if budget is not None and value > budget:
                 if waiver:
                     # A known, documented miss: printed on every run, never silent; the
