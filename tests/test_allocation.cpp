@@ -7,9 +7,11 @@
 
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <cstdint>
 #include <limits>
 #include <random>
+#include <type_traits>
 
 #include "quadftc/mixer.hpp"
 #include "quadftc/presets.hpp"
@@ -120,6 +122,52 @@ double max_thrust_any_yaw(const Mat4<Scalar>& b, double tau_phi, double tau_thet
     if (u.feasible) best = std::max(best, u.hi);
   }
   return best;
+}
+
+// detail::max_gain, the saturation fit's pairwise bound: the largest gain g in [0, 1] for which
+// a collective shift k puts every rotor of base + g dir + k t into [lo, hi] (k moves only the
+// rotors with t_s != 0). Reference: bisection in double on that feasibility (the k-intervals of
+// the moved rotors intersect, the others fit alone), which is convex in g and holds at g = 0
+// for a base in range. Random instances, a third with one rotor the shift does not move.
+TYPED_TEST(AllocationTest, MaxGainIsTheLargestGainWithAFeasibleShift) {
+  using S = TypeParam;
+  const double lo = 1.0e4, hi = kHi;
+  const auto feasible = [&](const Vec4<S>& base, const Vec4<S>& dir, const Vec4<S>& t, double g) {
+    double k_lo = -1e300, k_hi = 1e300;
+    for (int s = 0; s < 4; ++s) {
+      const double x = double(base(s)) + g * double(dir(s));
+      if (t(s) == S(0)) {
+        if (x < lo || x > hi) return false;
+        continue;
+      }
+      const double a = (lo - x) / double(t(s)), b = (hi - x) / double(t(s));
+      k_lo = std::max(k_lo, std::min(a, b));
+      k_hi = std::min(k_hi, std::max(a, b));
+    }
+    return k_lo <= k_hi;
+  };
+  int limited = 0;
+  const int instances = 3000;
+  for (int n = 0; n < instances; ++n) {
+    const Vec4<S> base = this->uniform4(lo, hi);
+    const Vec4<S> dir = this->uniform4(-1.0, 1.0) * (this->uniform(0.1, 2.0) * S(hi));
+    Vec4<S> t = this->uniform4(-1.0, 1.0) * S(1e4);
+    if (n % 3 == 0) t(n % 4) = S(0);
+    const Vec4<S> inv_t = quadftc::detail::shift_reciprocals(t);
+    const S gain = quadftc::detail::max_gain(base, dir, inv_t, S(lo), S(hi));
+    ASSERT_TRUE(feasible(base, dir, t, 0.0)) << n;
+    double a = 0.0, b = 1.0;
+    if (!feasible(base, dir, t, 1.0)) {
+      for (int it = 0; it < 80; ++it) (feasible(base, dir, t, 0.5 * (a + b)) ? a : b) = 0.5 * (a + b);
+      ++limited;
+    } else {
+      a = 1.0;
+    }
+    const double tol = std::is_same<S, float>::value ? 2e-4 : 1e-9;
+    EXPECT_NEAR(double(gain), a, tol) << n;
+  }
+  std::printf("%d of %d instances limited below 1\n", limited, instances);
+  EXPECT_GT(limited, instances / 2);
 }
 
 TYPED_TEST(AllocationTest, StructuredSolveMatchesHandInverseOfPlusFrame) {

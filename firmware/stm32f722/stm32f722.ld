@@ -59,7 +59,8 @@ SECTIONS
   /* On the control path but too large for ITCM next to the rest, so run from flash through
    * the ART accelerator and the I-cache: the fault estimator (fault_estimator.hpp) with the
    * Eigen matrix-vector kernel of its covariance update, the allocator's saturation fit
-   * path (taken only when a rotor saturates) and its LU path allocate(B, w), which
+   * path (taken only when a rotor saturates, with its pairwise gain bound detail::max_gain)
+   * and its LU path allocate(B, w), which
    * AdaptiveFtc's rank-one allocation (eq. 15) falls back to only for a lost rotor or a
    * vanishing Sherman-Morrison denominator (docs/allocation.md "Rank-one solve"). Also the
    * gradient-law update of the estimator image's AdaptiveFtc, which that image never runs:
@@ -77,7 +78,7 @@ SECTIONS
     *(.text._ZN5Eigen8internal29general_matrix_vector_product*)
     *(.text._ZNK7quadftc9AllocatorIfE3fit* .text._ZNK7quadftc9AllocatorIfE18allocate_saturated*)
     *(.text._ZNK7quadftc9AllocatorIfE11closest_yaw* .text._ZNK7quadftc9AllocatorIfE11hold_thrust*)
-    *(.text._ZNK7quadftc9AllocatorIfE12zero_yaw_fit*)
+    *(.text._ZNK7quadftc9AllocatorIfE12zero_yaw_fit* .text._ZN7quadftc6detail8max_gain*)
     *(.text._ZNK7quadftc9AllocatorIfE8allocateERKN5Eigen6MatrixIfLi4ELi4ELi0ELi4ELi4EEERKNS3_IfLi4ELi1ELi0ELi4ELi1EEENS_8YawTradeE)
   } > FLASH
 

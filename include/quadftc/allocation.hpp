@@ -460,34 +460,39 @@ template <typename Scalar>
 
 /// Largest gain in [0, 1] such that lo <= base + gain dir + k t <= hi for some k (k = 0 for
 /// rotors the shift does not move; pass inv_t = 0 everywhere to forbid the shift).
-/// Pairwise: the k-interval of rotor i and j intersect iff
-/// gain (slope_j - slope_i) <= upper_c_j - lower_c_i.
+/// Pairwise: the k-intervals of rotors i and j intersect iff
+/// gain (slope_j - slope_i) <= upper_c_j - lower_c_i and the same with i and j swapped. Of the
+/// two, only the one whose slope difference is positive bounds the gain (the other holds for
+/// every gain >= 0 once the base fits), so each unordered pair is one test and at most one
+/// division: 6 instead of the 12 ordered pairs, with the same limits (s_i - s_j is exactly
+/// -(s_j - s_i)) and so the same result.
 template <typename Scalar>
 [[nodiscard]] inline Scalar max_gain(const Vec4<Scalar>& base, const Vec4<Scalar>& dir, const Vec4<Scalar>& inv_t,
                                      Scalar lo, Scalar hi) noexcept {
   const ShiftBounds<Scalar> s = shift_bounds(base, dir, inv_t, lo, hi);
+  const Scalar tol = Scalar(64) * std::numeric_limits<Scalar>::epsilon();
   Scalar gain = Scalar(1);
   for (int i = 0; i < 4; ++i) {
-    const bool moved_i = inv_t(i) != Scalar(0);
-    if (moved_i) {
-      for (int j = 0; j < 4; ++j) {
-        if (j == i || inv_t(j) == Scalar(0)) continue;
-        const Scalar coef = s.slope(j) - s.slope(i);
-        const Scalar rhs = s.upper_c(j) - s.lower_c(i);
-        // coef <= 0: this pair gives no upper bound on the gain (only a lower one when the
-        // base itself is infeasible, which the final clip handles). Ignoring it keeps the
-        // result continuous where rounding makes rhs ~ 0 after a previous stage's fit.
-        // A coef at rounding level (the direction does not change this pair's spread) is 0,
-        // or rhs / coef would be rounding over rounding.
-        const Scalar coef_tol = Scalar(64) * std::numeric_limits<Scalar>::epsilon() *
-                                (std::abs(s.slope(i)) + std::abs(s.slope(j)));
-        const Scalar limit = coef > coef_tol ? rhs / coef : Scalar(1);
-        gain = limit < gain ? limit : gain;
-      }
-    } else {
-      // lo <= base + gain dir <= hi on its own.
-      const Scalar room = dir(i) > Scalar(0) ? hi - base(i) : lo - base(i);
-      const Scalar limit = dir(i) != Scalar(0) ? room / dir(i) : Scalar(1);
+    if (inv_t(i) != Scalar(0)) continue;
+    // Not moved by the shift: lo <= base + gain dir <= hi on its own.
+    const Scalar room = dir(i) > Scalar(0) ? hi - base(i) : lo - base(i);
+    const Scalar limit = dir(i) != Scalar(0) ? room / dir(i) : Scalar(1);
+    gain = limit < gain ? limit : gain;
+  }
+  for (int i = 0; i < 3; ++i) {
+    for (int j = i + 1; j < 4; ++j) {
+      if (inv_t(i) == Scalar(0) || inv_t(j) == Scalar(0)) continue;
+      const Scalar d = s.slope(j) - s.slope(i);
+      // d > 0: the pair (i, j) bounds the gain, else (j, i), whose slope difference is -d.
+      const Scalar rhs = d > Scalar(0) ? s.upper_c(j) - s.lower_c(i) : s.upper_c(i) - s.lower_c(j);
+      const Scalar coef = std::abs(d);
+      // coef <= 0 (both orders): no upper bound on the gain (only a lower one when the base
+      // itself is infeasible, which the final clip handles). Ignoring it keeps the result
+      // continuous where rounding makes rhs ~ 0 after a previous stage's fit. A coef at
+      // rounding level (the direction does not change this pair's spread) is 0, or
+      // rhs / coef would be rounding over rounding.
+      const Scalar coef_tol = tol * (std::abs(s.slope(i)) + std::abs(s.slope(j)));
+      const Scalar limit = coef > coef_tol ? rhs / coef : Scalar(1);
       gain = limit < gain ? limit : gain;
     }
   }
