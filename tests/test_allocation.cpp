@@ -126,17 +126,19 @@ double max_thrust_any_yaw(const Mat4<Scalar>& b, double tau_phi, double tau_thet
 
 // detail::max_gain, the saturation fit's pairwise bound: the largest gain g in [0, 1] for which
 // a collective shift k puts every rotor of base + g dir + k t into [lo, hi] (k moves only the
-// rotors with t_s != 0). Reference: bisection in double on that feasibility (the k-intervals of
+// rotors it is given a reciprocal for: shift_reciprocals leaves out t_s = 0 and any |t_s| at or
+// below 1e-4 max |t|). Reference: bisection in double on that feasibility (the k-intervals of
 // the moved rotors intersect, the others fit alone), which is convex in g and holds at g = 0
 // for a base in range. Random instances, a third with one rotor the shift does not move.
 TYPED_TEST(AllocationTest, MaxGainIsTheLargestGainWithAFeasibleShift) {
   using S = TypeParam;
   const double lo = 1.0e4, hi = kHi;
-  const auto feasible = [&](const Vec4<S>& base, const Vec4<S>& dir, const Vec4<S>& t, double g) {
+  const auto feasible = [&](const Vec4<S>& base, const Vec4<S>& dir, const Vec4<S>& t, const Vec4<S>& inv_t,
+                            double g) {
     double k_lo = -1e300, k_hi = 1e300;
     for (int s = 0; s < 4; ++s) {
       const double x = double(base(s)) + g * double(dir(s));
-      if (t(s) == S(0)) {
+      if (inv_t(s) == S(0)) {
         if (x < lo || x > hi) return false;
         continue;
       }
@@ -155,10 +157,10 @@ TYPED_TEST(AllocationTest, MaxGainIsTheLargestGainWithAFeasibleShift) {
     if (n % 3 == 0) t(n % 4) = S(0);
     const Vec4<S> inv_t = quadftc::detail::shift_reciprocals(t);
     const S gain = quadftc::detail::max_gain(base, dir, inv_t, S(lo), S(hi));
-    ASSERT_TRUE(feasible(base, dir, t, 0.0)) << n;
+    ASSERT_TRUE(feasible(base, dir, t, inv_t, 0.0)) << n;
     double a = 0.0, b = 1.0;
-    if (!feasible(base, dir, t, 1.0)) {
-      for (int it = 0; it < 80; ++it) (feasible(base, dir, t, 0.5 * (a + b)) ? a : b) = 0.5 * (a + b);
+    if (!feasible(base, dir, t, inv_t, 1.0)) {
+      for (int it = 0; it < 80; ++it) (feasible(base, dir, t, inv_t, 0.5 * (a + b)) ? a : b) = 0.5 * (a + b);
       ++limited;
     } else {
       a = 1.0;
