@@ -158,12 +158,12 @@ TYPED_TEST(AllocationTest, MaxGainIsTheLargestGainWithAFeasibleShift) {
     const Vec4<S> inv_t = quadftc::detail::shift_reciprocals(t);
     const S gain = quadftc::detail::max_gain(base, dir, inv_t, S(lo), S(hi));
     ASSERT_TRUE(feasible(base, dir, t, inv_t, 0.0)) << n;
-    double a = 0.0, b = 1.0;
+    double a = 1.0;  // the largest feasible gain
     if (!feasible(base, dir, t, inv_t, 1.0)) {
+      a = 0.0;
+      double b = 1.0;
       for (int it = 0; it < 80; ++it) (feasible(base, dir, t, inv_t, 0.5 * (a + b)) ? a : b) = 0.5 * (a + b);
       ++limited;
-    } else {
-      a = 1.0;
     }
     const double tol = std::is_same<S, float>::value ? 2e-4 : 1e-9;
     EXPECT_NEAR(double(gain), a, tol) << n;
