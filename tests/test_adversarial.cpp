@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -386,6 +387,37 @@ TEST(BadInputContract, AdaptationRejectsBadDtAndAllocationAndOutputStayInRange) 
   EXPECT_EQ(c.speed(1), S(0));
   EXPECT_EQ(c.speed(2), S(14000));
   EXPECT_EQ(c.clamped, 0x7u);
+}
+
+TEST(BadInputContract, FiniteSumTestIsTrueOnlyWhenEveryEntryIsFinite) {
+  // detail::all_finite_sum, the one-test finiteness check of the hot paths: against
+  // std::isfinite per entry, on every placement of NaN, +inf and -inf (one or two of them,
+  // so +inf and -inf also meet) among finite entries; false, never true, when finite entries
+  // sum past the largest float.
+  const S nan = std::numeric_limits<S>::quiet_NaN();
+  const S inf = std::numeric_limits<S>::infinity();
+  const S big = std::numeric_limits<S>::max();
+  const std::array<S, 6> values{S(0), S(-3.5), S(1e30), nan, inf, -inf};
+  int checked = 0, non_finite = 0;
+  for (std::size_t a = 0; a < values.size(); ++a) {
+    for (std::size_t b = 0; b < values.size(); ++b) {
+      for (int slot_a = 0; slot_a < 4; ++slot_a) {
+        for (int slot_b = 0; slot_b < 4; ++slot_b) {
+          Vec4<S> x(S(2), S(-7), S(0.25), S(1e6));
+          x(slot_a) = values[a];
+          x(slot_b) = values[b];
+          const bool finite = std::isfinite(x(0)) && std::isfinite(x(1)) && std::isfinite(x(2)) && std::isfinite(x(3));
+          EXPECT_EQ(quadftc::detail::all_finite_sum(x), finite) << a << " " << b << " " << slot_a << " " << slot_b;
+          non_finite += finite ? 0 : 1;
+          ++checked;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(checked, 576);
+  EXPECT_GT(non_finite, 300);
+  EXPECT_TRUE(quadftc::detail::all_finite_sum(Vec3<S>(big, S(-1), -big)));
+  EXPECT_FALSE(quadftc::detail::all_finite_sum(Vec3<S>(big, big, S(0))));  // the overflowed sum: safe side
 }
 
 }  // namespace

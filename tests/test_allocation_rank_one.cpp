@@ -191,6 +191,9 @@ TYPED_TEST(RankOneTest, LostRotorNonFiniteFactorsAndSingularMixerFallBack) {
   twin.col(1) = twin.col(0);
   const MixerInverse<S> twin_inv(twin);
   EXPECT_FALSE(twin_inv.regular);
+  EXPECT_FALSE(quadftc::detail::rank_one_pieces(twin_inv, Vec4<S>::Ones().eval(), Vec4<S>::Ones().eval(),
+                                                quadftc::default_rank_one_threshold<S>())
+                   .regular);
   EXPECT_EQ(quadftc::solve_rank_one(twin, twin_inv, Vec4<S>::Ones().eval(), Vec4<S>::Ones().eval(), w).status,
             Status::allocation_singular);
 }

@@ -231,13 +231,14 @@ namespace detail {
 /// A = M diag(alpha), u = e4 and v = M2 o (beta - alpha), B = A + u v^T (eq. 15) and
 ///   B^-1 w = A^-1 w - A^-1 e4 (v^T A^-1 w) / (1 + v^T A^-1 e4),
 /// A^-1 = diag(1 / alpha) M^-1. Writing g = M^-1 w, q_s = M2_s (beta_s - alpha_s) / alpha_s
-/// and c = M^-1 e4: B^-1 w = diag(1 / alpha) (g - c (q^T g) / (1 + q^T c)).
-/// docs/allocation.md "Rank-one solve".
+/// and c = M^-1 e4: B^-1 w = diag(1 / alpha) (g - c (q^T g) / (1 + q^T c)). Since M2 is
+/// row 4 of M, M2^T M^-1 = e4^T: with p_s = M2_s beta_s / alpha_s (q = p - M2),
+/// q^T g = p^T g - w_4 and 1 + q^T c = p^T c. docs/allocation.md "Rank-one solve".
 template <typename Scalar>
 struct RankOnePieces {
   Vec4<Scalar> inv_alpha;  ///< 1 / alpha_s
-  Vec4<Scalar> q;          ///< M2_s (beta_s - alpha_s) / alpha_s
-  Scalar inv_denom = Scalar(0);  ///< 1 / (1 + q^T c)
+  Vec4<Scalar> p;          ///< M2_s beta_s / alpha_s
+  Scalar inv_denom = Scalar(0);  ///< 1 / (p^T c) = 1 / (1 + q^T c)
   bool regular = false;            ///< M regular, every alpha_s and |1 + q^T c| above the threshold;
                            ///< the other members are meaningful only when true
 };
@@ -261,25 +262,20 @@ template <typename Scalar>
   RankOnePieces<Scalar> p;
   // A NaN alpha_s passes the min test when another entry is smaller (x < NaN is false), so
   // the reciprocals below become NaN and the caller's finiteness test of the solution fails.
-  p.regular = m.regular && min4(alpha) > threshold;
+  // M not regular needs no test of its own: its inverse is zero, so is p^T c below.
+  p.regular = min4(alpha) > threshold;
   if (!p.regular) return p;
   QUADFTC_UNROLL4
   for (int s = 0; s < 4; ++s) {
     p.inv_alpha(s) = Scalar(1) / alpha(s);
-    p.q(s) = m.yaw_row(s) * (beta(s) - alpha(s)) * p.inv_alpha(s);
+    p.p(s) = m.yaw_row(s) * beta(s) * p.inv_alpha(s);
   }
-  const Scalar denom = Scalar(1) + p.q(0) * m.inverse(0, 3) + p.q(1) * m.inverse(1, 3) +
-                       p.q(2) * m.inverse(2, 3) + p.q(3) * m.inverse(3, 3);
+  const Scalar denom =
+      p.p(0) * m.inverse(0, 3) + p.p(1) * m.inverse(1, 3) + p.p(2) * m.inverse(2, 3) + p.p(3) * m.inverse(3, 3);
   p.regular = std::abs(denom) > threshold;  // false for NaN (a non-finite beta)
   if (!p.regular) return p;
   p.inv_denom = Scalar(1) / denom;
   return p;
-}
-
-/// True when every entry is finite: x - x is 0 for a finite x and NaN otherwise (branch-free).
-template <typename Scalar>
-[[nodiscard]] inline bool finite4(const Vec4<Scalar>& x) noexcept {
-  return ((x(0) - x(0)) + (x(1) - x(1))) + ((x(2) - x(2)) + (x(3) - x(3))) == Scalar(0);
 }
 
 /// B^-1 rhs with the pieces of rank_one_pieces (29 multiply-adds).
@@ -291,7 +287,7 @@ template <typename Scalar>
   for (int i = 0; i < 4; ++i) {
     g(i) = m.inverse(i, 0) * rhs(0) + m.inverse(i, 1) * rhs(1) + m.inverse(i, 2) * rhs(2) + m.inverse(i, 3) * rhs(3);
   }
-  const Scalar kg = (p.q(0) * g(0) + p.q(1) * g(1) + p.q(2) * g(2) + p.q(3) * g(3)) * p.inv_denom;
+  const Scalar kg = (p.p(0) * g(0) - rhs(3) + p.p(1) * g(1) + p.p(2) * g(2) + p.p(3) * g(3)) * p.inv_denom;
   Vec4<Scalar> x;
   QUADFTC_UNROLL4
   for (int i = 0; i < 4; ++i) x(i) = (g(i) - m.inverse(i, 3) * kg) * p.inv_alpha(i);
@@ -325,7 +321,7 @@ template <typename Scalar>
   SolveResult<Scalar> r{Vec4<Scalar>::Zero(), Status::ok};
   if (p.regular) {
     r.omega_sq = detail::apply_rank_one(m, p, w);
-    if (detail::finite4(r.omega_sq)) return r;
+    if (detail::all_finite_sum(r.omega_sq)) return r;
   }
   r = solve_rank_one_fallback(b, w);
   return r;
@@ -609,13 +605,13 @@ class Allocator {
 
   /// Every entry of x in [lo, hi] up to speed_tolerance (NaN: false). Without a branch per
   /// entry: the smallest and largest entries (VMINNM/VMAXNM on FPv5, which skip a NaN) against
-  /// the bounds, and finite4 for a NaN entry.
+  /// the bounds, and all_finite_sum for a NaN entry.
   [[nodiscard]] bool in_range(const Vec4<Scalar>& x) const noexcept {
     const Scalar tol = speed_tolerance();
     const bool above = detail::min4(x) >= params_.omega_sq_min - tol;
     const bool below = detail::max4(x) <= params_.omega_sq_max + tol;
     return static_cast<bool>(static_cast<unsigned>(above) & static_cast<unsigned>(below) &
-                             static_cast<unsigned>(detail::finite4(x)));
+                             static_cast<unsigned>(detail::all_finite_sum(x)));
   }
 
   /// The LU path of the rank-one allocate, out of line.
@@ -701,6 +697,7 @@ class Allocator {
     const Scalar speed_tol = speed_tolerance();
     Allocation<Scalar> out;
     // Branch-free clamp (VMAXNM/VMINNM on FPv5); a NaN entry gives lo, as clamp.
+    QUADFTC_UNROLL4
     for (int i = 0; i < 4; ++i) out.omega_sq(i) = detail::clamp_branchless(fitted(i), lo, hi);
     out.unallocated = demand - b_used * out.omega_sq;
     // A B so large that B omega_sq overflows the scalar: report the whole demand as missing.

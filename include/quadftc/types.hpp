@@ -84,13 +84,16 @@ template <>
 }
 #endif
 
-/// True when every coefficient of a fixed-size vector is finite, without a branch per
-/// coefficient: x - x is 0 for a finite x and NaN otherwise, and a sum with a NaN is NaN.
+/// True when the sum of the coefficients of a fixed-size vector is finite, with one test:
+/// s - s is 0 for a finite s and NaN otherwise, and a sum with a NaN or an infinity is not
+/// finite, so true means every coefficient is finite. Also false when finite coefficients
+/// sum past the largest Scalar (3.4e38 in float); every caller then takes its safe path, as
+/// for a non-finite coefficient.
 template <typename Scalar, int N>
 [[nodiscard]] inline bool all_finite_sum(const Eigen::Matrix<Scalar, N, 1>& x) noexcept {
-  Scalar acc = x(0) - x(0);
-  for (int i = 1; i < N; ++i) acc += x(i) - x(i);
-  return acc == Scalar(0);
+  Scalar sum = x(0);
+  for (int i = 1; i < N; ++i) sum += x(i);
+  return sum - sum == Scalar(0);
 }
 
 /// clamp(x, lo, hi) of a finite x with lo <= hi, without branches: min(max(x, lo), hi).
