@@ -9,17 +9,7 @@
 #include <chrono>
 #include <cstdint>
 
-// g++ 12 -O2 warns that solve_generic reads `inv` uninitialised (Eigen's
-// computeInverseAndDetWithCheck leaves it unset when det == 0; the result is then unused).
-// Silenced for this header only until allocation.hpp zero-initialises it.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#endif
 #include "quadftc/allocation.hpp"
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
 #include "quadftc/adaptive_ftc.hpp"
 #include "quadftc/attitude_loop.hpp"
 #include "quadftc/backstepping.hpp"

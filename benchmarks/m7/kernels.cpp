@@ -221,16 +221,10 @@ QK_DEFINE(allocation_lu) {
 }
 
 // ... and Eigen's generic 4x4 inverse (of the row-normalised B), in the same run.
-// arm-none-eabi-g++ 12 -O2 warns that solve_generic reads `inv` uninitialised: Eigen's
-// computeInverseAndDetWithCheck leaves it unset when det == 0 (the result is then unused,
-// but the header should zero-initialise it). Silenced here only until that is fixed.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 QK_DEFINE(allocation_generic) {
   const quadftc::SolveResult<float> r = quadftc::solve_generic<float>(samples.effectiveness[i], samples.wrench[i]);
   consume(r.omega_sq);
 }
-#pragma GCC diagnostic pop
 
 // The whole allocation step: solve, then fit the rotor limits with the default priority.
 QK_DEFINE(allocation_saturating) {
