@@ -204,7 +204,7 @@ template <typename Scalar>
 /// row M2 of M that the rank-one update of eq. (15) needs.
 template <typename Scalar>
 struct MixerInverse {
-  Mat4<Scalar> inverse;   ///< M^-1 (zero when M is not invertible)
+  Mat4<Scalar> inverse;   ///< M^-1; zero when M is not invertible (rank_one_pieces relies on it)
   Vec4<Scalar> yaw_row;   ///< M2 = row 4 of M
   bool regular = false;   ///< |det(D M)| above default_determinant_threshold (D: 1 / row l1 norms)
 
