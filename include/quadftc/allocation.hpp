@@ -259,38 +259,39 @@ template <typename Scalar>
 template <typename Scalar>
 [[nodiscard]] inline RankOnePieces<Scalar> rank_one_pieces(const MixerInverse<Scalar>& m, const Vec4<Scalar>& alpha,
                                                            const Vec4<Scalar>& beta, Scalar threshold) noexcept {
-  RankOnePieces<Scalar> p;
+  RankOnePieces<Scalar> pieces;
   // A NaN alpha_s passes the min test when another entry is smaller (x < NaN is false), so
   // the reciprocals below become NaN and the caller's finiteness test of the solution fails.
   // M not regular needs no test of its own: its inverse is zero, so is p^T c below.
-  p.regular = min4(alpha) > threshold;
-  if (!p.regular) return p;
+  pieces.regular = min4(alpha) > threshold;
+  if (!pieces.regular) return pieces;
   QUADFTC_UNROLL4
   for (int s = 0; s < 4; ++s) {
-    p.inv_alpha(s) = Scalar(1) / alpha(s);
-    p.p(s) = m.yaw_row(s) * beta(s) * p.inv_alpha(s);
+    pieces.inv_alpha(s) = Scalar(1) / alpha(s);
+    pieces.p(s) = m.yaw_row(s) * beta(s) * pieces.inv_alpha(s);
   }
-  const Scalar denom =
-      p.p(0) * m.inverse(0, 3) + p.p(1) * m.inverse(1, 3) + p.p(2) * m.inverse(2, 3) + p.p(3) * m.inverse(3, 3);
-  p.regular = std::abs(denom) > threshold;  // false for NaN (a non-finite beta)
-  if (!p.regular) return p;
-  p.inv_denom = Scalar(1) / denom;
-  return p;
+  const Vec4<Scalar>& p = pieces.p;
+  const Scalar denom = p(0) * m.inverse(0, 3) + p(1) * m.inverse(1, 3) + p(2) * m.inverse(2, 3) + p(3) * m.inverse(3, 3);
+  pieces.regular = std::abs(denom) > threshold;  // false for NaN (a non-finite beta)
+  if (!pieces.regular) return pieces;
+  pieces.inv_denom = Scalar(1) / denom;
+  return pieces;
 }
 
 /// B^-1 rhs with the pieces of rank_one_pieces (29 multiply-adds).
 template <typename Scalar>
-[[nodiscard]] inline Vec4<Scalar> apply_rank_one(const MixerInverse<Scalar>& m, const RankOnePieces<Scalar>& p,
+[[nodiscard]] inline Vec4<Scalar> apply_rank_one(const MixerInverse<Scalar>& m, const RankOnePieces<Scalar>& pieces,
                                                  const Vec4<Scalar>& rhs) noexcept {
   Vec4<Scalar> g;
   QUADFTC_UNROLL4
   for (int i = 0; i < 4; ++i) {
     g(i) = m.inverse(i, 0) * rhs(0) + m.inverse(i, 1) * rhs(1) + m.inverse(i, 2) * rhs(2) + m.inverse(i, 3) * rhs(3);
   }
-  const Scalar kg = (p.p(0) * g(0) - rhs(3) + p.p(1) * g(1) + p.p(2) * g(2) + p.p(3) * g(3)) * p.inv_denom;
+  const Vec4<Scalar>& p = pieces.p;
+  const Scalar kg = (p(0) * g(0) - rhs(3) + p(1) * g(1) + p(2) * g(2) + p(3) * g(3)) * pieces.inv_denom;
   Vec4<Scalar> x;
   QUADFTC_UNROLL4
-  for (int i = 0; i < 4; ++i) x(i) = (g(i) - m.inverse(i, 3) * kg) * p.inv_alpha(i);
+  for (int i = 0; i < 4; ++i) x(i) = (g(i) - m.inverse(i, 3) * kg) * pieces.inv_alpha(i);
   return x;
 }
 
