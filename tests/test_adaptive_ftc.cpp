@@ -289,6 +289,58 @@ TYPED_TEST(AdaptiveFtcTest, WithoutTheEstimatorTheGradientLawIsUnchanged) {
   EXPECT_FALSE(paper.composite());
 }
 
+// docs/theory.md §11.6: a yaw torque the allocator gave up (yaw_reduced) is not a model error,
+// so the composite law drops the yaw row's tracking term (theta_kappa_hat holds, flagged as for
+// a saturated rotor); keep_learning keeps it, and the paper's gradient law is unchanged.
+TYPED_TEST(AdaptiveFtcTest, CompositeDropsTheYawTrackingTermWhenYawIsGivenUp) {
+  using S = TypeParam;
+  BacksteppingOptions<S> o;
+  auto build = [&](quadftc::AdaptationMethod method, SaturationPolicy policy) {
+    AdaptiveOptions<S> ao;
+    ao.method = method;
+    ao.saturation = policy;
+    return AdaptiveFtc<S>(this->vehicle, quadftc::presets::tuned_gains<S>(), this->gains(S(2e-3), S(2e-3)), this->M,
+                          o, ao);
+  };
+  // No observe(): the estimator has no data, so only the tracking terms act.
+  const LawOutput<S> out = this->output(Vec4<S>(S(0), S(0.2), S(-0.1), S(0.5)), this->g2_at(S(1)));
+  Allocation<S> given_up = this->applied(Vec4<S>::Constant(S(1.5e8)));
+  given_up.status = Status::yaw_reduced;
+  const Allocation<S> delivered = this->applied(Vec4<S>::Constant(S(1.5e8)));
+  for (const auto policy : {SaturationPolicy::prediction_only, SaturationPolicy::freeze_saturated}) {
+    AdaptiveFtc<S> held = build(quadftc::AdaptationMethod::composite, policy);
+    AdaptiveFtc<S> moved = build(quadftc::AdaptationMethod::composite, policy);
+    EXPECT_TRUE(quadftc::has(held.adapt(out, given_up, S(1e-3)), Status::adaptation_frozen));
+    EXPECT_FALSE(quadftc::has(moved.adapt(out, delivered, S(1e-3)), Status::adaptation_frozen));
+    EXPECT_EQ(held.theta_kappa_hat(), Vec4<S>::Zero());
+    EXPECT_GT(moved.theta_kappa_hat().maxCoeff(), S(0));
+    // The roll and pitch rows still drive theta_rho_hat, the same way in both.
+    EXPECT_GT(held.theta_rho_hat().maxCoeff(), S(0));
+    EXPECT_EQ(held.theta_rho_hat(), moved.theta_rho_hat());
+  }
+  AdaptiveFtc<S> learning = build(quadftc::AdaptationMethod::composite, SaturationPolicy::keep_learning);
+  (void)learning.adapt(out, given_up, S(1e-3));
+  EXPECT_GT(learning.theta_kappa_hat().maxCoeff(), S(0));
+  AdaptiveFtc<S> paper = build(quadftc::AdaptationMethod::gradient, SaturationPolicy::freeze_saturated);
+  AdaptiveFtc<S> paper_delivered = build(quadftc::AdaptationMethod::gradient, SaturationPolicy::freeze_saturated);
+  (void)paper.adapt(out, given_up, S(1e-3));
+  (void)paper_delivered.adapt(out, delivered, S(1e-3));
+  EXPECT_GT(paper.theta_kappa_hat().maxCoeff(), S(0));
+  EXPECT_EQ(paper.theta_kappa_hat(), paper_delivered.theta_kappa_hat());
+
+  // coupling_rate_per_s is checked like the other rates: negative or NaN is refused.
+  for (const S bad : {S(-1), std::numeric_limits<S>::quiet_NaN()}) {
+    AdaptiveOptions<S> ao;
+    ao.coupling_rate_per_s = bad;
+    EXPECT_EQ(ao.validate(), quadftc::AdaptiveOptionsField::coupling_rate_per_s);
+    EXPECT_STREQ(quadftc::field_name(ao.validate()), "coupling_rate_per_s");
+    EXPECT_EQ(AdaptiveFtc<S>(this->vehicle, quadftc::presets::tuned_gains<S>(), this->gains(S(2e-3), S(2e-3)),
+                             this->M, o, ao)
+                  .status(),
+              Status::bad_params);
+  }
+}
+
 TYPED_TEST(AdaptiveFtcTest, BadInputAndParameters) {
   using S = TypeParam;
   AdaptiveFtc<S> ftc = this->make(this->gains(S(2e-3), S(0.5)), ControlMode::altitude_attitude);

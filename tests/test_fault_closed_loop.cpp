@@ -148,11 +148,14 @@ TEST(FaultClosedLoop, HeavierVehicleIsNotAFault) {
 struct LyapunovRun {
   S v0 = 0, v_end = 0, worst_increase = 0;
 };
-LyapunovRun lyapunov_run(quadftc::AdaptationMethod method, S dt) {
+LyapunovRun lyapunov_run(quadftc::AdaptationMethod method, S dt,
+                         quadftc::FaultModel model = quadftc::FaultModel::coupled, S coupling_rate_per_s = S(2)) {
   const quadftc::VehicleParams<S> v = quadftc::presets::paper_testbed<S>();
   const quadftc::Mat4<S> m = quadftc::plus_mixer<S>(v);
   quadftc::AdaptiveOptions<S> ao;
   ao.method = method;
+  ao.estimator.model = model;
+  ao.coupling_rate_per_s = coupling_rate_per_s;
   ao.estimator.motor_time_constant_up_s = S(0);
   ao.estimator.motor_time_constant_down_s = S(0);
   ao.estimator.scale_prior_std = S(0);
@@ -177,9 +180,10 @@ LyapunovRun lyapunov_run(quadftc::AdaptationMethod method, S dt) {
   for (int n = 0; n < steps; ++n) {
     const quadftc::VehicleState<S> vs{x.attitude, x.body_rate_rad_s, S(0), S(0)};
     const quadftc::LawOutput<S> out = ftc.compute(vs, sp);
-    // V_a with the coupled parametrisation (AdaptiveFtc::lyapunov counts rho only once coupled).
+    // V_a with the law's parametrisation (AdaptiveFtc::lyapunov counts rho only once coupled;
+    // independent: rho and kappa, theta_kappa = theta_rho).
     const S va = ftc.lyapunov(out, theta, theta);
-    if (n == 1) r.v0 = va;  // from the first step on, the law is the coupled composite one
+    if (n == 1) r.v0 = va;  // from the first step on, the law is the composite one
     if (n > 1) r.worst_increase = std::max(r.worst_increase, va - prev);
     prev = va;
     const quadftc::Allocation<S> a = alloc.allocate(ftc.effectiveness(), out.wrench);
@@ -204,6 +208,23 @@ TEST(FaultClosedLoop, CompositeLyapunovNonIncreasing) {
   EXPECT_LE(c1.worst_increase, S(1e-4) * c1.v0);
   EXPECT_LE(c2.worst_increase, S(0.6) * c1.worst_increase + S(1e-7) * c1.v0);
   EXPECT_LT(c1.v_end, S(0.1) * g1.v_end);
+}
+
+// docs/theory.md §11.6: with the independent estimator the law's pull of theta_kappa_hat -
+// theta_rho_hat toward 0 adds -w_c |theta_tilde_kappa - theta_tilde_rho|^2 to V_a_dot for a
+// coupled truth, so V_a stays non-increasing; without it the directions no row sees (rho along
+// the yaw pattern, kappa across the rotors that spin alike) are left to the tracking term.
+TEST(FaultClosedLoop, IndependentCompositeLyapunovNonIncreasingWithTheCouplingPull) {
+  const auto independent = quadftc::FaultModel::independent;
+  const LyapunovRun with = lyapunov_run(quadftc::AdaptationMethod::composite, S(1e-3), independent);
+  const LyapunovRun fine = lyapunov_run(quadftc::AdaptationMethod::composite, S(5e-4), independent);
+  const LyapunovRun without = lyapunov_run(quadftc::AdaptationMethod::composite, S(1e-3), independent, S(0));
+  std::printf("independent composite: V_a(0) %.6g, V_a(4 s) %.6g, worst increase %.3g (dt 1 ms) %.3g (dt 0.5 ms); "
+              "without the pull: V_a(4 s) %.6g, worst increase %.3g\n",
+              with.v0, with.v_end, with.worst_increase, fine.worst_increase, without.v_end, without.worst_increase);
+  EXPECT_LE(with.worst_increase, S(1e-4) * with.v0);
+  EXPECT_LE(fine.worst_increase, S(0.6) * with.worst_increase + S(1e-7) * with.v0);
+  EXPECT_LT(with.v_end, S(0.1) * without.v_end);
 }
 
 // docs/theory.md §11.7: thrust and drag lost unequally. The campaign's composite law with the
@@ -275,6 +296,57 @@ TEST(FaultClosedLoop, UnequalLossIsIsolatedToTheFaultedRotor) {
       EXPECT_LE(o.max_healthy, S(0.03));
       EXPECT_EQ(o.false_detections, 0);
     }
+  }
+}
+
+// docs/theory.md §11.6: rotor 1 at 80 % speed (alpha = beta = 0.64, the speed-loss scenario)
+// is beyond the rotors' limit with yaw, so the allocator gives up yaw (yaw_reduced) and the
+// vehicle spins. The growing yaw error is the allocator's choice, not a model error: the
+// composite law drops the yaw row's tracking term, and with the independent estimator it
+// pulls theta_kappa_hat toward theta_rho_hat where the yaw row cannot tell rotor 1 from
+// rotor 3 (same spin). Measured over [onset + 2 s, end] against the truth (0.36 on rotor 1):
+// the pull's mode (coupling_rate_per_s = 2 1/s) settles in about 1.5 s.
+struct LawEstimates {
+  S faulted_rho_error = 0, faulted_kappa_error = 0, max_healthy = 0;
+  bool yaw_given_up = false;
+};
+
+LawEstimates fly_speed_loss(quadftc::FaultModel model) {
+  const sim::Scenario<S> sc = sim::make_scenario<S>(sim::ScenarioId::speed_loss, S(3), S(10));
+  const sim::SimConfig<S> cfg = sim::default_config<S>(sc, 1u);
+  sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop(
+      cfg, sim::make_adaptive<S>(false, false, quadftc::presets::tuned_adaptation<S>(),
+                                 quadftc::AdaptationMethod::composite, model));
+  const S truth = S(1) - S(0.64);
+  LawEstimates e;
+  const long n = loop.step_count();
+  for (long k = 0; k < n; ++k) {
+    const sim::StepRecord<S> r = loop.step();
+    if (r.t_s < S(3)) continue;
+    if ((r.status & static_cast<std::uint32_t>(quadftc::Status::yaw_reduced)) != 0u) e.yaw_given_up = true;
+    if (r.t_s < S(5)) continue;
+    const auto& c = loop.controller();
+    e.faulted_rho_error = std::max(e.faulted_rho_error, std::abs(c.theta_rho_hat()(0) - truth));
+    e.faulted_kappa_error = std::max(e.faulted_kappa_error, std::abs(c.theta_kappa_hat()(0) - truth));
+    for (int s = 1; s < 4; ++s) {
+      e.max_healthy = std::max({e.max_healthy, c.theta_rho_hat()(s), c.theta_kappa_hat()(s)});
+    }
+  }
+  return e;
+}
+
+TEST(FaultClosedLoop, YawGivenUpDoesNotBlameTheRotorThatSpinsAlike) {
+  // Before: theta_kappa_hat of rotor 3 at the 0.9 cap (independent), 0.012 (coupled).
+  for (const auto model : {quadftc::FaultModel::coupled, quadftc::FaultModel::independent}) {
+    const LawEstimates e = fly_speed_loss(model);
+    std::printf("%s: yaw given up %d, faulted rotor error rho %.4f kappa %.4f, largest healthy %.4f\n",
+                model == quadftc::FaultModel::coupled ? "coupled" : "independent", e.yaw_given_up,
+                e.faulted_rho_error, e.faulted_kappa_error, e.max_healthy);
+    EXPECT_TRUE(e.yaw_given_up);
+    EXPECT_LE(e.faulted_rho_error, S(0.03));
+    // The drag part of the independent model: within 0.05, as the campaign's target for it.
+    EXPECT_LE(e.faulted_kappa_error, model == quadftc::FaultModel::coupled ? S(0.03) : S(0.05));
+    EXPECT_LE(e.max_healthy, S(0.03));
   }
 }
 

@@ -72,6 +72,7 @@ enum class AdaptiveOptionsField : std::uint8_t {
   method = 1u << 2,
   prediction_rate_per_s = 1u << 3,
   estimator = 1u << 4,  ///< FaultEstimatorParams::validate() names a field
+  coupling_rate_per_s = 1u << 5,
 };
 namespace detail {
 template <>
@@ -86,6 +87,10 @@ struct AdaptiveOptions {
   SaturationPolicy saturation = SaturationPolicy::prediction_only;
   /// Composite: rate of the slowest prediction-error mode at hover [1/s] (docs/theory.md §11.6).
   Scalar prediction_rate_per_s = Scalar(20);
+  /// Composite with the independent estimator: rate of the pull of theta_kappa_hat - theta_rho_hat
+  /// toward 0 (the coupled model) [1/s], for the directions the rows cannot tell apart
+  /// (docs/theory.md §11.6). Unused with the coupled estimator.
+  Scalar coupling_rate_per_s = Scalar(2);
   /// The estimator fed by observe() (FaultReport; composite: the prediction error). Unused by
   /// an AdaptiveFtc built with Estimation::none.
   FaultEstimatorParams<Scalar> estimator{};
@@ -94,8 +99,9 @@ struct AdaptiveOptions {
   Scalar max_dt_s = Scalar(0.1);
 
   /// saturation and method one of their enumerators, max_dt_s finite and > 0,
-  /// prediction_rate_per_s finite and >= 0, estimator valid (FaultEstimatorParams::validate()
-  /// names which of its fields are wrong; the FaultEstimator built from them refuses too).
+  /// prediction_rate_per_s and coupling_rate_per_s finite and >= 0, estimator valid
+  /// (FaultEstimatorParams::validate() names which of its fields are wrong; the
+  /// FaultEstimator built from them refuses too).
   /// with_estimator = false (an AdaptiveFtc built with Estimation::none): the estimator's
   /// parameters are not used and not checked, and method must not be composite.
   [[nodiscard]] constexpr AdaptiveOptionsField validate(bool with_estimator = true) const noexcept {
@@ -109,6 +115,7 @@ struct AdaptiveOptions {
                              AdaptiveOptionsField::method);
     e |= detail::flag_unless(detail::is_positive(max_dt_s), AdaptiveOptionsField::max_dt_s);
     e |= detail::flag_unless(detail::is_non_negative(prediction_rate_per_s), AdaptiveOptionsField::prediction_rate_per_s);
+    e |= detail::flag_unless(detail::is_non_negative(coupling_rate_per_s), AdaptiveOptionsField::coupling_rate_per_s);
     if (with_estimator) {
       e |= detail::flag_unless(is_valid(estimator.validate()), AdaptiveOptionsField::estimator);
     } else {
@@ -125,6 +132,7 @@ struct AdaptiveOptions {
     case AdaptiveOptionsField::method: return "method";
     case AdaptiveOptionsField::prediction_rate_per_s: return "prediction_rate_per_s";
     case AdaptiveOptionsField::estimator: return "estimator";
+    case AdaptiveOptionsField::coupling_rate_per_s: return "coupling_rate_per_s";
     default: return "none";
   }
 }
@@ -146,6 +154,7 @@ class AdaptiveFtc {
   struct CompositeWeights {
     Scalar rho = Scalar(0);  ///< of the thrust, roll and pitch rows
     Scalar yaw = Scalar(0);  ///< of the yaw row
+    Scalar coupling = Scalar(0);  ///< of the pull toward the coupled model (independent)
   };
   struct NoWeights {};
   using PredictionWeights = std::conditional_t<kEstimator, CompositeWeights, NoWeights>;
@@ -199,6 +208,8 @@ class AdaptiveFtc {
       const Scalar sigma_kappa_max = sigma_kappa_.maxCoeff();
       weights_.yaw =
           sigma_kappa_max > Scalar(0) ? options.prediction_rate_per_s / (Scalar(4) * sigma_kappa_max) : Scalar(0);
+      const Scalar sigma_sum = sigma_max + sigma_kappa_max;
+      weights_.coupling = sigma_sum > Scalar(0) ? options.coupling_rate_per_s / sigma_sum : Scalar(0);
     }
     reset();
   }
@@ -274,13 +285,14 @@ class AdaptiveFtc {
 
   /// One sampled step of the adaptation laws from this step's law output and the applied
   /// (post-saturation) squared speeds. Returns adaptation_frozen when some estimate was
-  /// held (saturated rotor under freeze_saturated, non-finite regressor), estimate_on_bound
+  /// held (saturated rotor under freeze_saturated, non-finite regressor) or, composite, a
+  /// tracking term dropped (saturated rotor, yaw given up by the allocator), estimate_on_bound
   /// when one sits on theta_max (not on the healthy lower bound, where estimates rest in
   /// normal flight), bad_dt when dt was rejected (nothing updated).
   /// In attitude mode z1 = 0, so the thrust row does not drive theta_rho_hat.
   /// @note Eqs. (29)-(34); docs/design.md §6, §7.2.
-  /// @tparam AllocationT any type with `omega_sq` (Vec4) and `saturated` (bit s: rotor s),
-  ///         i.e. quadftc::Allocation (allocation.hpp).
+  /// @tparam AllocationT any type with `omega_sq` (Vec4), `saturated` (bit s: rotor s) and
+  ///         `status` (Status), i.e. quadftc::Allocation (allocation.hpp).
   template <typename AllocationT>
   [[nodiscard]] Status adapt(const LawOutput<Scalar>& out, const AllocationT& allocation, Scalar dt_s) noexcept {
     if (status_ != Status::ok) return Status::bad_params;  // invalid configuration: nothing adapts
@@ -398,15 +410,19 @@ class AdaptiveFtc {
     // z^T g2 M, column by column: thrust/roll/pitch rows for rho, yaw row for kappa.
     const Vec zg = out.z.cwiseProduct(out.g2);
     const Vec reg_rho = (zg.template head<3>().transpose() * mixer_.template topRows<3>()).transpose();
-    const Vec reg_kappa = zg(3) * mixer_.row(3).transpose();
+    // Composite: a yaw torque the allocator gave up (yaw_reduced: traded for thrust, or cut
+    // by the priorities) is not a model error, so the yaw row's tracking term is dropped, as a
+    // saturated rotor's (same policy); its prediction-error term stays (docs/theory.md §11.6).
+    const bool drop_tracking = saturation_ != SaturationPolicy::keep_learning;
+    const bool yaw_given_up = drop_tracking && composite() && has(allocation.status, Status::yaw_reduced);
+    const Vec reg_kappa = (yaw_given_up ? Scalar(0) : zg(3)) * mixer_.row(3).transpose();
     Vec track_rho = reg_rho.cwiseProduct(omega_sq);
     Vec track_kappa = reg_kappa.cwiseProduct(omega_sq);
     if (coupled()) {
       track_rho += track_kappa;
       track_kappa = track_rho;
     }
-    Status st = Status::ok;
-    const bool drop_tracking = saturation_ != SaturationPolicy::keep_learning;
+    Status st = yaw_given_up ? Status::adaptation_frozen : Status::ok;
     if (drop_tracking && allocation.saturated != 0u) {
       for (int s = 0; s < 4; ++s) {
         if ((static_cast<unsigned>(allocation.saturated) >> static_cast<unsigned>(s)) & 1u) {
@@ -457,6 +473,13 @@ class AdaptiveFtc {
       const Scalar yaw = mixer_(3, s) * wf(s) / estimator_.row_reference()(3) * e(3);
       g_rho(s) = weights_.rho * (coupled() ? acc + yaw : acc);
       g_kappa(s) = coupled() ? g_rho(s) : weights_.yaw * yaw;
+    }
+    if (!coupled()) {
+      // Gradient of w_c/2 |theta_kappa_hat - theta_rho_hat|^2: the estimator's coupling
+      // pseudo-measurement, for the directions no row sees (docs/theory.md §11.6).
+      const Vec pull = weights_.coupling * (theta_kappa_hat_ - theta_rho_hat_);
+      g_rho -= pull;
+      g_kappa += pull;
     }
     rate_rho -= sigma_rho_.cwiseProduct(g_rho);
     rate_kappa -= (coupled() ? sigma_rho_ : sigma_kappa_).cwiseProduct(g_kappa);
