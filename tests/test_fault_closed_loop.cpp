@@ -336,7 +336,8 @@ LawEstimates fly_speed_loss(quadftc::FaultModel model) {
 }
 
 TEST(FaultClosedLoop, YawGivenUpDoesNotBlameTheRotorThatSpinsAlike) {
-  // Before: theta_kappa_hat of rotor 3 at the 0.9 cap (independent), 0.012 (coupled).
+  // Before (same run): the independent law's theta_kappa_hat at 0.9 (the cap) on rotor 3 and
+  // at 0 on rotor 1; the coupled law's largest healthy estimate 0.013.
   for (const auto model : {quadftc::FaultModel::coupled, quadftc::FaultModel::independent}) {
     const LawEstimates e = fly_speed_loss(model);
     std::printf("%s: yaw given up %d, faulted rotor error rho %.4f kappa %.4f, largest healthy %.4f\n",
