@@ -41,9 +41,15 @@ template <typename Scalar>
 /// calls before it (x itself for d = 0; the first value while there are fewer than d).
 template <typename Scalar, int N>
 struct DelayLine {
-  std::array<Vec4<Scalar>, static_cast<std::size_t>(N)> value{};
+  std::array<Vec4<Scalar>, static_cast<std::size_t>(N)> value;
   int head = 0;    ///< where the next value goes
   int filled = 0;  ///< values held, at most N
+
+  // Zeroed: `value{}` runs Eigen's default constructor, which leaves the entries
+  // uninitialised (and g++ 12 -O3 then rejects copying them under -Werror=uninitialized).
+  DelayLine() noexcept {
+    for (auto& v : value) v.setZero();
+  }
 
   void clear() noexcept { head = filled = 0; }
 
