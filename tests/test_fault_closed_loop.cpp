@@ -567,3 +567,50 @@ TEST(FaultClosedLoop, LearntMeasurementNoiseKeepsHealthyEstimatesSmall) {
 }
 
 }  // namespace
+
+// A minute of quiet hover before the fault (docs/theory.md §11.12). The campaign's runs put
+// the fault at 3 s; a flight hovers for minutes first. Before the yaw row's common mode and its
+// anchor, the filter's thrust parts drifted together against c under the gyro noise (mean -0.10
+// and c 0.904 at 60 s in this run, the -0.9 bound and no detection at 180 s).
+TEST(FaultClosedLoop, AMinuteOfHoverLeavesTheCommonModeAndAFaultAfterItIsFound) {
+  constexpr S kOnset = S(60);
+  sim::Scenario<S> sc = sim::make_scenario<S>(sim::ScenarioId::exp1, kOnset, kOnset + S(3));  // rotor 1 at 0.8
+  sim::SimConfig<S> cfg = sim::default_config<S>(sc, 1u);
+  cfg.altitude_loop = true;
+  sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop(
+      cfg, sim::make_adaptive<S>(false, true, quadftc::AdaptationMethod::composite));
+  S mean_before = 0, scale_before = 0, detect_s = std::numeric_limits<S>::infinity();
+  int false_detections = 0;
+  std::uint8_t prev = 0u;
+  const long n = loop.step_count();
+  for (long k = 0; k < n; ++k) {
+    const S t = loop.step().t_s;
+    const auto& f = loop.controller().fault_report();
+    for (int s = 0; s < 4; ++s) {
+      const auto bit = static_cast<std::uint8_t>(1u << s);
+      if ((f.detected & bit) && !(prev & bit)) {
+        if (s == 0 && t >= kOnset) {
+          detect_s = std::min(detect_s, t - kOnset);
+        } else {
+          ++false_detections;
+        }
+      }
+    }
+    prev = f.detected;
+    if (k + 1 == static_cast<long>(kOnset * S(1000)) - 1) {  // the step before the onset
+      const auto& p = loop.controller().estimator().parameters();
+      mean_before = p.head<4>().mean();
+      scale_before = p(quadftc::FaultEstimator<S>::kScale);
+    }
+  }
+  const auto& f = loop.controller().fault_report();
+  std::printf("at %.0f s: filter thrust parts' mean %.4f, c %.4f; detection %.3f s after; theta %.3f %.3f %.3f %.3f\n",
+              kOnset, mean_before, scale_before, detect_s, f.theta(0), f.theta(1), f.theta(2), f.theta(3));
+  EXPECT_FALSE(loop.ever_non_finite());
+  EXPECT_LE(std::abs(mean_before), S(0.02));
+  EXPECT_LE(std::abs(scale_before - S(1)), S(0.02));
+  EXPECT_LE(detect_s, S(0.1));  // the campaign's detection target
+  EXPECT_EQ(false_detections, 0);
+  EXPECT_NEAR(f.theta(0), S(0.2), S(0.03));
+  for (int s = 1; s < 4; ++s) EXPECT_LE(f.theta(s), S(0.03)) << "rotor " << s + 1;
+}

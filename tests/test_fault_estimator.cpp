@@ -434,6 +434,24 @@ TYPED_TEST(FaultEstimatorTest, TelemetryFlagsCompleteLoss) {
   EXPECT_TRUE(est.report().yaw_limited);
 }
 
+// FaultReport::time_s (and detect_time_s with it) over a long flight: a plain float sum of
+// 4 ms steps is 0.052 s off after 180 s (0.31 s at 1 ms); the estimator's compensated sum
+// stays within float's resolution at 180 s.
+TYPED_TEST(FaultEstimatorTest, ClockKeepsTimeOverLongFlights) {
+  using S = TypeParam;
+  FaultEstimator<S> est(this->vehicle, this->M, FaultEstimatorParams<S>{});
+  ASSERT_EQ(est.status(), Status::ok);
+  const Vec4<S> w = Vec4<S>::Constant(est.hover_omega_sq());
+  const Vec3<S> f(S(0), S(0), -this->vehicle.gravity_mps2);
+  const S dt = S(0.004);
+  constexpr long kSteps = 45000;  // 180 s
+  for (long k = 0; k < kSteps; ++k) ASSERT_EQ(est.update(Vec3<S>::Zero(), f, w, dt), Status::ok);
+  const double expected = static_cast<double>(kSteps) * static_cast<double>(dt);
+  std::printf("time_s %.6f after %ld steps of %.4f s (expected %.6f)\n", static_cast<double>(est.report().time_s), kSteps,
+              static_cast<double>(dt), expected);
+  EXPECT_NEAR(static_cast<double>(est.report().time_s), expected, 1e-4);
+}
+
 TYPED_TEST(FaultEstimatorTest, BadInputHoldsState) {
   using S = TypeParam;
   FaultEstimator<S> est(this->vehicle, this->M);
@@ -547,6 +565,8 @@ TYPED_TEST(FaultEstimatorTest, EveryInvalidFieldIsNamedAndRefused) {
       {F::bias_prior_std, "bias_prior_std", [](P& p) { p.bias_prior_std = std::numeric_limits<S>::quiet_NaN(); }},
       {F::bias_walk_std, "bias_walk_std", [](P& p) { p.bias_walk_std = S(-1e-3); }},
       {F::coupling_std, "coupling_std", [](P& p) { p.coupling_std = S(0); }},
+      {F::common_mode_std, "common_mode_std", [](P& p) { p.common_mode_std = S(0); }},
+      {F::common_mode_std, "common_mode_std", [](P& p) { p.common_mode_std = std::numeric_limits<S>::quiet_NaN(); }},
       {F::theta_max, "theta_max", [](P& p) { p.theta_max = S(1); }},
       {F::theta_max, "theta_max", [](P& p) { p.theta_max = S(0); }},
       {F::scale_min, "scale_min", [](P& p) { p.scale_min = S(0); }},

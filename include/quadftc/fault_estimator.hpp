@@ -85,6 +85,7 @@ enum class FaultEstimatorField : std::uint64_t {
   speed_deficit_time_s = 1u << 30,
   telemetry_delay_steps = 1u << 31,
   correction_interval = 1ull << 32,
+  common_mode_std = 1ull << 33,
 };
 namespace detail {
 template <>
@@ -113,6 +114,9 @@ struct FaultEstimatorParams {
   Scalar bias_prior_std = Scalar(0.2);          ///< prior std of each normalised bias
   Scalar bias_walk_std = Scalar(0.001);         ///< random walk of the bias [1/sqrt(s)]
   Scalar coupling_std = Scalar(0.1);            ///< independent: pseudo-measurement theta_b - theta_a = 0
+  /// Pseudo-measurement mean_s(theta_alpha_s) = 0 with this std per sample: holds the common
+  /// mode of the faults against c where the data do not see it (docs/theory.md §11.12).
+  Scalar common_mode_std = Scalar(1);
   Scalar theta_max = Scalar(0.9);               ///< upper bound of Theta, in (0, 1)
   Scalar scale_min = Scalar(0.5);               ///< box of c
   Scalar scale_max = Scalar(1.5);
@@ -156,8 +160,8 @@ struct FaultEstimatorParams {
   /// The fields outside their range (docs/design.md §10; the estimator refuses then):
   /// - model: coupled or independent.
   /// - finite and > 0: filter_natural_hz, filter_damping (the filter of docs/theory.md §11.2
-  ///   needs a positive wn and zeta), thrust_noise_std, torque_noise_std, coupling_std (they
-  ///   are the measurement variances the EKF divides by), jump_threshold, max_dt_s.
+  ///   needs a positive wn and zeta), thrust_noise_std, torque_noise_std, coupling_std,
+  ///   common_mode_std (they are the measurement variances the EKF divides by), jump_threshold, max_dt_s.
   /// - finite and >= 0: motor_time_constant_up_s and _down_s (0: no motor lag),
   ///   fault_prior_std, fault_walk_std, fault_jump_std, scale_prior_std, scale_walk_std,
   ///   bias_prior_std, bias_walk_std (0: that parameter known / not walking), startup_s,
@@ -201,6 +205,7 @@ struct FaultEstimatorParams {
     e |= flag_unless(is_non_negative(bias_prior_std), F::bias_prior_std);
     e |= flag_unless(is_non_negative(bias_walk_std), F::bias_walk_std);
     e |= flag_unless(is_positive(coupling_std), F::coupling_std);
+    e |= flag_unless(is_positive(common_mode_std), F::common_mode_std);
     const bool theta_max_ok = theta_max > Scalar(0) && theta_max < Scalar(1);
     e |= flag_unless(theta_max_ok, F::theta_max);
     e |= flag_unless(scale_min > Scalar(0) && scale_min <= Scalar(1), F::scale_min);
@@ -263,6 +268,7 @@ struct FaultEstimatorParams {
     case F::speed_deficit_time_s: return "speed_deficit_time_s";
     case F::telemetry_delay_steps: return "telemetry_delay_steps";
     case F::correction_interval: return "correction_interval";
+    case F::common_mode_std: return "common_mode_std";
     default: return "none";
   }
 }
@@ -532,6 +538,8 @@ class FaultEstimator {
     noise_floor_.template tail<3>().setConstant(params_.torque_noise_std * params_.torque_noise_std);
     noise_var_ = noise_floor_;
     report_ = FaultReport<Scalar>{};
+    time_carry_ = Scalar(0);
+    anchor_count_ = 0;
   }
 
   // Rigid body and row references from a validated vehicle and a finite mixer.
@@ -666,7 +674,12 @@ class FaultEstimator {
       corrected = !decimated || accumulate(y, wf, interval_s, per_sample);
       if (corrected) estimate(interval_s, y, wf, per_sample);
     }
-    report_.time_s += dt_s;
+    // Compensated sum (Kahan): a plain float sum of 1 ms steps is 0.31 s ahead after 180 s and
+    // 0.52 s after 600 s, and detect_time_s with it.
+    const Scalar step = dt_s - time_carry_;
+    const Scalar now = report_.time_s + step;
+    time_carry_ = (now - report_.time_s) - step;
+    report_.time_s = now;
     const bool refill = !decimated || report_due_;
     report_due_ = decimated && corrected;
     detect(measured, sampled, dt_s, refill);
@@ -694,6 +707,27 @@ class FaultEstimator {
     }
   }
 
+  // The common mode's anchor (docs/theory.md §11.12): the pseudo-measurement
+  // mean_s(theta_alpha_s) = 0 with variance r, an EKF row update with H = (1/4, 1/4, 1/4, 1/4,
+  // 0, ...), so P H is the mean of P's first four columns.
+  QUADFTC_NOINLINE void anchor_common_mode(Scalar r, int n) noexcept {
+    Scalar ph[kMaxParams];
+    for (int i = 0; i < n; ++i) ph[i] = Scalar(0.25) * (cov_(i, 0) + cov_(i, 1) + cov_(i, 2) + cov_(i, 3));
+    const Scalar s = r + Scalar(0.25) * (ph[0] + ph[1] + ph[2] + ph[3]);
+    if (!(s > Scalar(0) && s <= std::numeric_limits<Scalar>::max())) return;
+    const Scalar inv_s = Scalar(1) / s;
+    const Scalar gain = Scalar(-0.25) * (p_(0) + p_(1) + p_(2) + p_(3)) * inv_s;
+    for (int i = 0; i < n; ++i) p_(i) += ph[i] * gain;
+    for (int j = 0; j < n; ++j) {  // P -= P H H^T P / s on the upper triangle, mirrored
+      const Scalar a = ph[j] * inv_s;
+      for (int i = 0; i <= j; ++i) {
+        const Scalar v = cov_(i, j) - a * ph[i];
+        cov_(i, j) = v;
+        cov_(j, i) = v;
+      }
+    }
+  }
+
   // H_row . v for a row's sparse Jacobian (see estimate()): the four fault entries at
   // theta_at, then kScale + row (row 0: c, coefficient extra0; rows 1-3: the bias, whose
   // coefficient 1 is exact and not multiplied).
@@ -716,9 +750,10 @@ class FaultEstimator {
   // means over the correction interval, §11.11; per_sample = 1 / correction_interval, 1 when
   // they are this step's own). Row k of the normalised model has the Jacobian
   //   H_k = theta_h[k] on the four fault entries (theta_alpha; the yaw row of the independent
-  //   model: theta_beta), extra0 (row 0, at c) or 1 (rows 1-3, at the bias b_(k-1)),
-  // zero elsewhere. The torque rows (1-3) are linear in p, so their Jacobians do not depend
-  // on p, and row 0 (bilinear in c and theta) comes first: the sequential scalar updates
+  //   model: theta_beta; the yaw row's with their mean removed, §11.12), extra0 (row 0, at c)
+  //   or 1 (rows 1-3, at the bias b_(k-1)), zero elsewhere. The torque rows (1-3) are linear
+  // in p, so their Jacobians do not depend on p, and row 0 (bilinear in c and theta) comes
+  // first: the sequential scalar updates
   // k = 0..3 all use the Jacobians of the innovation check, at the p of the sample's start.
   // With g_j = P_(j-1) H_j (P_(j-1): the covariance after rows < j, P_(-1) the prior),
   // s_j = H_j . g_j + r_j, f_jk = (H_k . g_j) / s_j, the sequential updates are exactly
@@ -774,6 +809,13 @@ class FaultEstimator {
       e[row] = y(row) * inv_ref + theta_h[row][0] * eta(0) + theta_h[row][1] * eta(1) + theta_h[row][2] * eta(2) +
                theta_h[row][3] * eta(3) - p_(kBias + row - 1);
     }
+    // The yaw row does not see the common mode of its fault entries (docs/theory.md §11.12):
+    // its Jacobian along it is the rotors' net yaw torque, which in flight without a yaw
+    // manoeuvre is the loops' response to the sensor noise, and a gain learnt from that is
+    // biased. The innovation above keeps the full model.
+    const Scalar yaw_mean = (theta_h[3][0] + theta_h[3][1] + theta_h[3][2] + theta_h[3][3]) * Scalar(0.25);
+    QUADFTC_UNROLL4
+    for (int s = 0; s < 4; ++s) theta_h[3][s] -= yaw_mean;
     // The innovation check and the noise learning read this step's innovations, not the
     // interval's mean: the mean's variance is not the per-sample one the rows' variances
     // stand for (it is smaller, and by a different factor for each row), and learning it
@@ -899,6 +941,12 @@ class FaultEstimator {
         hrow(s) = Scalar(-1);
         row_update(hrow, -(p_(kThetaBeta + s) - p_(s)), rc, n);
       }
+    }
+    // The anchor is a slow prior (docs/theory.md §11.12): every kAnchorEvery-th correction,
+    // with the information of the corrections since.
+    if (++anchor_count_ >= kAnchorEvery) {
+      anchor_count_ = 0;
+      anchor_common_mode(params_.common_mode_std * params_.common_mode_std * per_sample / Scalar(kAnchorEvery), n);
     }
     project(n);
   }
@@ -1177,6 +1225,9 @@ class FaultEstimator {
   FaultReport<Scalar> report_;
   Scalar cached_dt_ = Scalar(-1);
   Scalar last_nis_ = Scalar(0);
+  Scalar time_carry_ = Scalar(0);  // rounding the time sum owes (report_.time_s)
+  static constexpr int kAnchorEvery = 8;  // corrections per common-mode anchor update
+  int anchor_count_ = 0;                  // corrections since the last one
   Scalar settle_left_s_ = Scalar(0);
   Scalar pending_dt_ = Scalar(0);  // time since the last correction (correction_interval)
   int pending_steps_ = 0;          // steps since the last correction
