@@ -713,6 +713,7 @@ class FaultEstimator {
   QUADFTC_NOINLINE void anchor_common_mode(Scalar r, int n) noexcept {
     Scalar ph[kMaxParams];
     for (int i = 0; i < n; ++i) ph[i] = Scalar(0.25) * (cov_(i, 0) + cov_(i, 1) + cov_(i, 2) + cov_(i, 3));
+    // cppcheck-suppress uninitvar ; n = parameter_count() is 8 or 12, so the loop set ph[0..3]
     const Scalar s = r + Scalar(0.25) * (ph[0] + ph[1] + ph[2] + ph[3]);
     if (!(s > Scalar(0) && s <= std::numeric_limits<Scalar>::max())) return;
     const Scalar inv_s = Scalar(1) / s;
