@@ -232,17 +232,20 @@ TEST(FaultClosedLoop, IndependentCompositeLyapunovNonIncreasingWithTheCouplingPu
 // onset + 0.5 s to the end against the plant's truth: the faulted rotor's thrust and drag
 // parts, the largest part on a healthy rotor; over the whole run, false detections.
 struct SplitOutcome {
-  S worst_thrust_error = 0, worst_drag_error = 0, max_healthy = 0;
+  S worst_thrust_error = 0, worst_drag_error = 0, max_healthy = 0;  // from onset + 0.5 s
   int false_detections = 0;
   bool detected = false, unequal = false, drag_low_confidence = false;
+  S detect_s = std::numeric_limits<S>::infinity();  // first detection of a faulted rotor after onset
+  S mean_before = 0, scale_before = 1;  // the filter's mean thrust part and c the step before onset
 };
 
-SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta) {
-  sim::Scenario<S> sc = sim::make_scenario<S>(sim::ScenarioId::exp1, S(3), S(6));
+// Step fault (alpha, beta) at onset_s, 3 s more of flight, altitude hold, composite law.
+SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta, S onset_s = S(3)) {
+  sim::Scenario<S> sc = sim::make_scenario<S>(sim::ScenarioId::exp1, onset_s, onset_s + S(3));
   sc.faults.rotor[0] = sim::RotorFault<S>{};
   for (int s = 0; s < 4; ++s) {
     if (alpha_beta[0](s) < S(1) || alpha_beta[1](s) < S(1)) {
-      sc.faults.rotor[static_cast<std::size_t>(s)] = sim::step_fault<S>(S(3), alpha_beta[0](s), alpha_beta[1](s));
+      sc.faults.rotor[static_cast<std::size_t>(s)] = sim::step_fault<S>(onset_s, alpha_beta[0](s), alpha_beta[1](s));
     }
   }
   sim::SimConfig<S> cfg = sim::default_config<S>(sc, 1u);
@@ -252,14 +255,22 @@ SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta) {
   SplitOutcome o;
   std::uint8_t prev = 0u;
   const long n = loop.step_count();
+  const long before_onset = static_cast<long>(std::lround(onset_s * S(1000))) - 2;  // 1 ms steps
   for (long k = 0; k < n; ++k) {
     const S t = loop.step().t_s;
     const auto& f = loop.controller().fault_report();
+    if (k == before_onset) {
+      const auto& p = loop.controller().estimator().parameters();
+      o.mean_before = p.head<4>().mean();
+      o.scale_before = p(quadftc::FaultEstimator<S>::kScale);
+    }
     for (int s = 0; s < 4; ++s) {
       const auto bit = static_cast<std::uint8_t>(1u << s);
       const bool faulted = alpha_beta[0](s) < S(1) || alpha_beta[1](s) < S(1);
-      if ((f.detected & bit) && !(prev & bit) && (!faulted || t < S(3))) ++o.false_detections;
-      if (t < S(3.5)) continue;
+      const bool rising = (f.detected & bit) && !(prev & bit);
+      if (rising && (!faulted || t < onset_s)) ++o.false_detections;
+      if (rising && faulted && t >= onset_s) o.detect_s = std::min(o.detect_s, t - onset_s);
+      if (t < onset_s + S(0.5)) continue;
       if (faulted) {
         o.worst_thrust_error = std::max(o.worst_thrust_error, std::abs(f.theta(s) - (S(1) - alpha_beta[0](s))));
         o.worst_drag_error = std::max(o.worst_drag_error, std::abs(f.theta_drag(s) - (S(1) - alpha_beta[1](s))));
@@ -566,51 +577,23 @@ TEST(FaultClosedLoop, LearntMeasurementNoiseKeepsHealthyEstimatesSmall) {
   }
 }
 
-}  // namespace
-
 // A minute of quiet hover before the fault (docs/theory.md §11.12). The campaign's runs put
 // the fault at 3 s; a flight hovers for minutes first. Before the yaw row's common mode and its
 // anchor, the filter's thrust parts drifted together against c under the gyro noise (mean -0.10
 // and c 0.904 at 60 s in this run, the -0.9 bound and no detection at 180 s).
 TEST(FaultClosedLoop, AMinuteOfHoverLeavesTheCommonModeAndAFaultAfterItIsFound) {
-  constexpr S kOnset = S(60);
-  sim::Scenario<S> sc = sim::make_scenario<S>(sim::ScenarioId::exp1, kOnset, kOnset + S(3));  // rotor 1 at 0.8
-  sim::SimConfig<S> cfg = sim::default_config<S>(sc, 1u);
-  cfg.altitude_loop = true;
-  sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop(
-      cfg, sim::make_adaptive<S>(false, true, quadftc::AdaptationMethod::composite));
-  S mean_before = 0, scale_before = 0, detect_s = std::numeric_limits<S>::infinity();
-  int false_detections = 0;
-  std::uint8_t prev = 0u;
-  const long n = loop.step_count();
-  for (long k = 0; k < n; ++k) {
-    const S t = loop.step().t_s;
-    const auto& f = loop.controller().fault_report();
-    for (int s = 0; s < 4; ++s) {
-      const auto bit = static_cast<std::uint8_t>(1u << s);
-      if ((f.detected & bit) && !(prev & bit)) {
-        if (s == 0 && t >= kOnset) {
-          detect_s = std::min(detect_s, t - kOnset);
-        } else {
-          ++false_detections;
-        }
-      }
-    }
-    prev = f.detected;
-    if (k + 1 == static_cast<long>(kOnset * S(1000)) - 1) {  // the step before the onset
-      const auto& p = loop.controller().estimator().parameters();
-      mean_before = p.head<4>().mean();
-      scale_before = p(quadftc::FaultEstimator<S>::kScale);
-    }
-  }
-  const auto& f = loop.controller().fault_report();
-  std::printf("at %.0f s: filter thrust parts' mean %.4f, c %.4f; detection %.3f s after; theta %.3f %.3f %.3f %.3f\n",
-              kOnset, mean_before, scale_before, detect_s, f.theta(0), f.theta(1), f.theta(2), f.theta(3));
-  EXPECT_FALSE(loop.ever_non_finite());
-  EXPECT_LE(std::abs(mean_before), S(0.02));
-  EXPECT_LE(std::abs(scale_before - S(1)), S(0.02));
-  EXPECT_LE(detect_s, S(0.1));  // the campaign's detection target
-  EXPECT_EQ(false_detections, 0);
-  EXPECT_NEAR(f.theta(0), S(0.2), S(0.03));
-  for (int s = 1; s < 4; ++s) EXPECT_LE(f.theta(s), S(0.03)) << "rotor " << s + 1;
+  std::array<Vec4<S>, 2> fault{Vec4<S>::Ones(), Vec4<S>::Ones()};
+  fault[0](0) = fault[1](0) = S(0.8);  // rotor 1, the paper's Exp. 1
+  const SplitOutcome o = fly_split(fault, S(60));
+  std::printf("at 60 s: filter thrust parts' mean %.4f, c %.4f; detection %.3f s after; from onset + 0.5 s: "
+              "rotor 1 within %.4f, healthy <= %.4f, false detections %d\n",
+              o.mean_before, o.scale_before, o.detect_s, o.worst_thrust_error, o.max_healthy, o.false_detections);
+  EXPECT_LE(std::abs(o.mean_before), S(0.02));
+  EXPECT_LE(std::abs(o.scale_before - S(1)), S(0.02));
+  EXPECT_LE(o.detect_s, S(0.1));  // the campaign's detection target
+  EXPECT_EQ(o.false_detections, 0);
+  EXPECT_LE(o.worst_thrust_error, S(0.03));
+  EXPECT_LE(o.max_healthy, S(0.03));
 }
+
+}  // namespace
