@@ -255,11 +255,10 @@ SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta, S onset_s = S(3
   SplitOutcome o;
   std::uint8_t prev = 0u;
   const long n = loop.step_count();
-  const long before_onset = static_cast<long>(std::lround(onset_s * S(1000))) - 2;  // 1 ms steps
   for (long k = 0; k < n; ++k) {
     const S t = loop.step().t_s;
     const auto& f = loop.controller().fault_report();
-    if (k == before_onset) {
+    if (t < onset_s) {  // kept from the last step before the onset
       const auto& p = loop.controller().estimator().parameters();
       o.mean_before = p.head<4>().mean();
       o.scale_before = p(quadftc::FaultEstimator<S>::kScale);
