@@ -141,6 +141,51 @@ TEST(FaultClosedLoop, HeavierVehicleIsNotAFault) {
   EXPECT_NEAR(c.thrust_scale, S(1) / S(1.3), S(0.05) / S(1.3));
 }
 
+// docs/theory.md §11.13: in attitude mode the law commands U = m g / R33 with the model's mass,
+// so a 30 % heavier plant accelerates down at a = g (1 - 1/1.3) = 2.263 m/s^2 unless the law
+// divides U by the estimated thrust scale c. Ideal IMU (no accelerometer bias), so c is the
+// mass ratio alone. Returns the sink speed at half time and at the end [m/s, down].
+struct SinkSpeed {
+  S half = 0, end = 0;
+};
+template <typename Controller>
+SinkSpeed heavy_attitude_mode_sink(const Controller& controller, S duration_s) {
+  sim::Scenario<S> sc{};  // level hover, no fault
+  sc.name = "heavy";
+  sc.duration_s = duration_s;
+  sim::SimConfig<S> cfg = sim::default_config<S>(sc, 1u);
+  cfg.mismatch.mass_scale = S(1.3);
+  cfg.imu = sim::ideal_imu<S>();
+  sim::ClosedLoop<S, Controller> loop(cfg, controller);
+  SinkSpeed v;
+  loop.run_until(duration_s / S(2));
+  v.half = loop.plant().state().velocity_mps.z();
+  loop.run_until(duration_s);
+  v.end = loop.plant().state().velocity_mps.z();
+  EXPECT_FALSE(loop.ever_non_finite());
+  return v;
+}
+
+TEST(FaultClosedLoop, HeavierVehicleStopsSinkingInAttitudeModeWithTheThrustScale) {
+  const S duration_s = S(4);
+  const S a = quadftc::presets::paper_testbed<S>().gravity_mps2 * (S(1) - S(1) / S(1.3));
+  const SinkSpeed nominal = heavy_attitude_mode_sink(sim::make_nominal<S>(false, false), duration_s);
+  const SinkSpeed composite =
+      heavy_attitude_mode_sink(sim::make_adaptive<S>(false, false, quadftc::AdaptationMethod::composite), duration_s);
+  const SinkSpeed indi = heavy_attitude_mode_sink(sim::make_indi_estimator<S>(false), duration_s);
+  std::printf("mass +30 %%, attitude mode: sink speed at %.0f / %.0f s, nominal %.4f / %.4f m/s (a t: %.4f / %.4f);"
+              " U / c: composite %.4f / %.4f, INDI with the estimator %.4f / %.4f m/s\n",
+              duration_s / 2, duration_s, nominal.half, nominal.end, a * duration_s / 2, a * duration_s, composite.half,
+              composite.end, indi.half, indi.end);
+  EXPECT_NEAR(nominal.end, a * duration_s, S(0.01) * a * duration_s);
+  for (const SinkSpeed& v : {composite, indi}) {
+    // c learnt within 0.1 s: at most a x 0.1 s of sink speed, and none gained afterwards.
+    EXPECT_GT(v.end, S(0));
+    EXPECT_LT(v.end, a * S(0.1));
+    EXPECT_NEAR(v.end, v.half, S(0.01) * a * duration_s / S(2));
+  }
+}
+
 // docs/theory.md §11.6: on the unsaturated loop with an exact plant (sim::RigidBody, no motor
 // lag, known c = 1 and b = 0) and a coupled fault theta = (0.2, 0.1, 0, 0) from t = 0, the
 // composite law's V_a = V + sum theta_tilde^2 / (2 sigma_rho) is non-increasing up to the

@@ -179,6 +179,19 @@ TYPED_TEST(FaultEstimatorTest, RecoversFaultsAndNuisancesFromExcitation) {
   EXPECT_NEAR(r.thrust_scale, this->vehicle.mass_kg / mass_true, S(0.01));
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(r.torque_bias_nm(i), bias(i), S(6e-4)) << i;  // 0.6 % of the row reference
   EXPECT_EQ(r.detected, 0x9u);  // rotors 1 and 4
+  // thrust_scale_for(theta): the scale that makes M_0 diag(1 - theta) W_f the true thrust per
+  // model mass, (m / m_true) M_0 diag(eta) W_f (docs/theory.md §11.13), for thetas other than the fit.
+  const Vec4<S> wf = est.filtered_omega_sq();
+  const S truth = this->vehicle.mass_kg / mass_true * this->M.row(0).dot(eta.cwiseProduct(wf));
+  for (const Vec4<S>& theta : {Vec4<S>(Vec4<S>::Zero()), Vec4<S>(S(1) - eta(0), S(0), S(0), S(1) - eta(3)),
+                               Vec4<S>(S(0.3), S(0.1), S(0), S(0))}) {
+    const S given = this->M.row(0).dot((Vec4<S>::Ones() - theta).cwiseProduct(wf));
+    EXPECT_NEAR(est.thrust_scale_for(theta) * given, truth, S(0.01) * truth) << theta.transpose();
+  }
+  // No thrust to scale (every theta 1) or a non-finite theta: the filter's c, finite.
+  const S c = est.parameters()(FaultEstimator<S>::kScale);
+  EXPECT_EQ(est.thrust_scale_for(Vec4<S>::Ones()), c);
+  EXPECT_EQ(est.thrust_scale_for(Vec4<S>::Constant(std::numeric_limits<S>::quiet_NaN())), c);
 }
 
 // Nuisances from take-off, a step fault at 3 s: the time structure attributes the step to the

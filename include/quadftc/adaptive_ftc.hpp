@@ -252,13 +252,21 @@ class AdaptiveFtc {
 
   /// The wrench demand of the nominal law (eqs. 25-26); the fault enters through B_hat.
   /// @note Eq. (28): Omega_bar = (g2 B_hat)^-1 v = allocate(B_hat, g2^-1 v).
-  /// Composite: the estimated torque bias is subtracted (disturbance feed-forward).
+  /// Composite: the estimated torque bias is subtracted (disturbance feed-forward), and U is
+  /// divided (g2(0) multiplied) by FaultEstimator::thrust_scale_for(theta_rho_hat()).
   [[nodiscard]] LawOutput<Scalar> compute(const VehicleState<Scalar>& state,
                                           const Setpoint<Scalar>& setpoint) noexcept {
     if (status_ != Status::ok) return detail::refused_output<Scalar>();
     LawOutput<Scalar> out = law_.compute(state, setpoint);
     if constexpr (kEstimator) {
-      if (composite() && estimator_.started()) out.wrench.template tail<3>() -= estimator_.report().torque_bias_nm;
+      if (composite() && estimator_.started()) {
+        // U / c and g2(0) c: the rotors give c times the thrust B_hat models (docs/theory.md
+        // §11.13), c taken for this law's theta_rho_hat (which projection keeps >= 0).
+        const Scalar c = estimator_.thrust_scale_for(theta_rho_hat_);
+        out.wrench(0) /= c;
+        out.g2(0) *= c;
+        out.wrench.template tail<3>() -= estimator_.report().torque_bias_nm;
+      }
     }
     return out;
   }

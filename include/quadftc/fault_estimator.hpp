@@ -501,6 +501,17 @@ class FaultEstimator {
     h(3) = mixer_.row(3).dot(eta_beta.cwiseProduct(wf)) + p_(kBias + 2) * row_ref_(3);
     return h;
   }
+  /// The collective thrust scale for a thrust row M_0 diag(1 - theta) (e.g. estimates clamped
+  /// into Theta, as the report's and a law's are): the filter's modelled thrust
+  /// c M_0 diag(1 - theta_alpha_hat) W_f over M_0 diag(1 - theta) W_f, in [scale_min, scale_max];
+  /// c while that thrust is not positive (no data). docs/theory.md §11.13.
+  [[nodiscard]] Scalar thrust_scale_for(const Vec& theta) const noexcept {
+    const Vec wf = filtered_omega_sq();
+    const Scalar given = mixer_.row(0).dot((Vec::Ones() - theta).cwiseProduct(wf));
+    if (!(given > Scalar(0))) return p_(kScale);  // false for NaN
+    const Scalar fit = p_(kScale) * mixer_.row(0).dot((Vec::Ones() - p_.template head<4>()).cwiseProduct(wf));
+    return detail::clamp_branchless(fit / given, params_.scale_min, params_.scale_max);
+  }
   /// References the rows are normalised by: m g for thrust, max_s |M_is| W_hover for torques.
   [[nodiscard]] const Vec& row_reference() const noexcept { return row_ref_; }
   /// Squared speed of hover with healthy rotors: m g / sum_s M_0s.
@@ -1044,7 +1055,7 @@ class FaultEstimator {
       report_.theta_drag(s) = coupled ? theta : detail::clamp_branchless(p_(kThetaBeta + s), Scalar(0), top);
       report_.confidence_drag(s) = coupled ? confidence : confidence_of(kThetaBeta + s, prior);
     }
-    report_.thrust_scale = p_(kScale);
+    report_.thrust_scale = thrust_scale_for(report_.theta);  // c for the clamped theta
     for (int i = 0; i < 3; ++i) report_.torque_bias_nm(i) = p_(kBias + i) * row_ref_(1 + i);
     // A thrust-part state well below zero (a rotor stronger than healthy) is what a fault
     // with unequal thrust and drag loss leaves in the fit (docs/theory.md §11.7).
@@ -1108,11 +1119,7 @@ class FaultEstimator {
     const int isolated_faults = faults(theta_a);
     if (isolated_faults == 0 || isolated_faults >= coupled_faults) return false;
     // Thrust row: c keeps the fit's collective thrust.
-    const Scalar fit = mixer_.row(0).dot((Vec::Ones() - pa).cwiseProduct(wf));
-    const Scalar isolated = mixer_.row(0).dot((Vec::Ones() - theta_a).cwiseProduct(wf));
-    if (isolated > Scalar(0)) {
-      report_.thrust_scale = clamp(p_(kScale) * fit / isolated, params_.scale_min, params_.scale_max);
-    }
+    report_.thrust_scale = thrust_scale_for(theta_a);
     // Yaw row: the drag parts keep the fit's yaw torque, the difference placed on the faulted
     // rotors (thrust part >= release_threshold) from the largest thrust part, each within
     // Theta; what they cannot carry stays unexplained (a drag fault comes with a thrust one).

@@ -156,7 +156,8 @@ class IndiAttitude {
   /// Wrench demand: U, q_e, g2 and the altitude error from the backstepping law
   /// (backstepping.hpp), torque tau = G_tau Omega_bar_f + J (nu - omega_dot_f) (Smeur 2016),
   /// the yaw row with the rotor-inertia term when J_r > 0. LawOutput::z = (z1 of the law,
-  /// e = 2 r_e), stabilising = -(p_z - p_zd, r_e).
+  /// e = 2 r_e), stabilising = -(p_z - p_zd, r_e). With the estimator ready, U is divided
+  /// (g2(0) multiplied) by FaultEstimator::thrust_scale_for(theta_rho_hat()).
   [[nodiscard]] LawOutput<Scalar> compute(const VehicleState<Scalar>& state,
                                           const Setpoint<Scalar>& setpoint) noexcept {
     LawOutput<Scalar> out = law_.compute(state, setpoint);
@@ -165,6 +166,15 @@ class IndiAttitude {
       return out;
     }
     Status st = out.status;
+    if constexpr (kEstimator) {
+      // U / c: the rotors give c times the thrust G models (docs/theory.md §11.13), c taken
+      // for G's theta (the report's, clamped into Theta).
+      if (estimator_.ready()) {
+        const Scalar c = estimator_.thrust_scale_for(theta_rho_);
+        out.wrench(0) /= c;
+        out.g2(0) *= c;
+      }
+    }
     // The law raised bad_state for a non-finite rate; a huge finite one is bounded here.
     Vec3<Scalar> w = state.body_rate_rad_s;
     if (!all_finite(w)) w.setZero();
