@@ -99,6 +99,15 @@ def targets(runs, law):
                 r["drag_low_confidence_0p5s"]), len(un))))
         out.append(("step, alpha != beta: every healthy rotor <= 0.03 all run", "%d / %d" % (
             sum(1 for r in un if r["max_est_healthy"] is not None and r["max_est_healthy"] <= 0.03), len(un))))
+    for shape, what in (("ramp", "ramp, alpha = beta: tracked with <= 0.5 s lag (within 0.03)"),
+                        ("intermittent", "intermittent, alpha = beta: each switch followed within 0.5 s (0.03)")):
+        rs = [r for r in runs if r["controller"] == law and r["scenario"] == "single-rotor" and r["shape"] == shape and
+              r["split"] == "equal" and "est_lag_error" in r]
+        wa = [r for r in rs if r["severity"] >= 0.75]
+        if rs:
+            ok = lambda group: sum(1 for r in group if r["est_lag_error"] is not None and r["est_lag_error"] <= 0.03)
+            out.append((what, "%d / %d within authority (s >= 0.75; worst %s), %d / %d in all" % (
+                ok(wa), len(wa), fmt(max((r["est_lag_error"] or 0.0) for r in wa), 3), ok(rs), len(rs))))
     mm = [r for r in runs if r["controller"] == law and r["scenario"] == "mismatch" and r["rotor"] == 0]
     if mm:
         out.append(("no fault, mismatch: estimates <= 0.03 and no detection", "%d / %d (worst %s, %s)" % (

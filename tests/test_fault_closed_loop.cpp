@@ -641,3 +641,44 @@ TEST(FaultClosedLoop, AMinuteOfHoverLeavesTheCommonModeAndAFaultAfterItIsFound) 
 }
 
 }  // namespace
+
+// docs/theory.md §11.12: an intermittent fault (rotor 1 at alpha = beta = 0.8, 0.5 s on /
+// 0.5 s off from 3 s, altitude hold) is followed both ways: 0.5 s after every switch the
+// report's estimate of rotor 1 is within 0.03 of the truth, and the healthy rotors stay
+// <= 0.03. With the mean-zero anchor each switch pushed every estimate up along the c-theta
+// ridge, and the estimate 0.5 s after the fifth heal was 0.05.
+TEST(FaultClosedLoop, IntermittentFaultIsFollowedBothWays) {
+  sim::Scenario<S> sc{};
+  sc.name = "intermittent";
+  sc.duration_s = S(9);
+  sc.faults.rotor[0] = sim::intermittent_fault<S>(S(3), S(0.5), S(0.5), S(0.8), S(0.8));
+  sc.fault_time_s = S(3);
+  sim::SimConfig<S> cfg = sim::default_config<S>(sc, 1u);
+  cfg.altitude_loop = true;
+  sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop(
+      cfg, sim::make_adaptive<S>(false, true, quadftc::AdaptationMethod::composite));
+  S worst_on = 0, worst_off = 0, healthy = 0;
+  int switches = 0;
+  const long n = loop.step_count();
+  for (long k = 0; k < n; ++k) {
+    const sim::StepRecord<S> r = loop.step();
+    const auto& f = loop.controller().fault_report();
+    for (int s = 1; s < 4; ++s) healthy = std::max(healthy, f.theta(s));
+    // The last step of each 0.5 s phase: 0.5 s after its switch.
+    const long ms = k + 1;
+    if (ms > 3000 && ms % 500 == 499) {
+      ++switches;
+      const S e = std::abs(f.theta(0) - (S(1) - r.alpha(0)));
+      S& worst = r.alpha(0) < S(1) ? worst_on : worst_off;
+      worst = std::max(worst, e);
+    }
+  }
+  std::printf("intermittent rotor 1 at 0.8: %d switches; 0.5 s after each, error %.4f (faulted) / %.4f (healed);"
+              " healthy <= %.4f\n",
+              switches, worst_on, worst_off, healthy);
+  EXPECT_FALSE(loop.ever_non_finite());
+  EXPECT_EQ(switches, 12);
+  EXPECT_LE(worst_on, S(0.03));
+  EXPECT_LE(worst_off, S(0.03));
+  EXPECT_LE(healthy, S(0.03));
+}

@@ -169,7 +169,10 @@ TYPED_TEST(FaultEstimatorTest, RecoversFaultsAndNuisancesFromExcitation) {
   const S mass_true = S(1.2) * this->vehicle.mass_kg;
   const Vec3<S> bias(S(0.004), S(-0.003), S(0.0005));
   typename TestFixture::Flight f{mass_true, eta, bias, S(1), S(0.15)};
-  this->fly(est, f, S(20), [](S, const auto&, const Vec4<S>&, const Vec4<S>&) {});
+  // 40 s: the common-mode anchor (docs/theory.md §11.14) is a prior on the smallest estimate,
+  // and on a short record it still shows in the torque bias it trades with (pitch bias off
+  // by 6.6e-4 after 20 s, 4.8e-4 after 40 s, 2.6e-4 after 80 s).
+  this->fly(est, f, S(40), [](S, const auto&, const Vec4<S>&, const Vec4<S>&) {});
   const auto& r = est.report();
   std::printf("theta %.4f %.4f %.4f %.4f, c %.4f, b %.5f %.5f %.5f\n", static_cast<double>(r.theta(0)),
               static_cast<double>(r.theta(1)), static_cast<double>(r.theta(2)), static_cast<double>(r.theta(3)),
@@ -580,6 +583,9 @@ TYPED_TEST(FaultEstimatorTest, EveryInvalidFieldIsNamedAndRefused) {
       {F::coupling_std, "coupling_std", [](P& p) { p.coupling_std = S(0); }},
       {F::common_mode_std, "common_mode_std", [](P& p) { p.common_mode_std = S(0); }},
       {F::common_mode_std, "common_mode_std", [](P& p) { p.common_mode_std = std::numeric_limits<S>::quiet_NaN(); }},
+      {F::unequal_common_mode_std, "unequal_common_mode_std", [](P& p) { p.unequal_common_mode_std = S(0); }},
+      {F::unequal_common_mode_std, "unequal_common_mode_std",
+       [](P& p) { p.unequal_common_mode_std = std::numeric_limits<S>::quiet_NaN(); }},
       {F::theta_max, "theta_max", [](P& p) { p.theta_max = S(1); }},
       {F::theta_max, "theta_max", [](P& p) { p.theta_max = S(0); }},
       {F::scale_min, "scale_min", [](P& p) { p.scale_min = S(0); }},

@@ -86,6 +86,7 @@ enum class FaultEstimatorField : std::uint64_t {
   telemetry_delay_steps = 1u << 31,
   correction_interval = 1ull << 32,
   common_mode_std = 1ull << 33,
+  unequal_common_mode_std = 1ull << 34,
 };
 namespace detail {
 template <>
@@ -114,9 +115,14 @@ struct FaultEstimatorParams {
   Scalar bias_prior_std = Scalar(0.2);          ///< prior std of each normalised bias
   Scalar bias_walk_std = Scalar(0.001);         ///< random walk of the bias [1/sqrt(s)]
   Scalar coupling_std = Scalar(0.1);            ///< independent: pseudo-measurement theta_b - theta_a = 0
-  /// Pseudo-measurement mean_s(theta_alpha_s) = 0 with this std per sample: holds the common
-  /// mode of the faults against c where the data do not see it (docs/theory.md §11.12).
-  Scalar common_mode_std = Scalar(1);
+  /// Pseudo-measurement "the smallest theta_alpha_s is 0" (at least one rotor healthy) with
+  /// this std per sample: holds the common mode of the faults against c where the data do not
+  /// see it (docs/theory.md §11.12).
+  Scalar common_mode_std = Scalar(0.1);
+  /// While the report isolates an unequal loss (FaultReport::unequal_loss), the thrust-part
+  /// states below zero are its evidence (§11.7); the common mode is then held by
+  /// mean_s(theta_alpha_s) = 0 with this std per sample instead (docs/theory.md §11.12).
+  Scalar unequal_common_mode_std = Scalar(1);
   Scalar theta_max = Scalar(0.9);               ///< upper bound of Theta, in (0, 1)
   Scalar scale_min = Scalar(0.5);               ///< box of c
   Scalar scale_max = Scalar(1.5);
@@ -161,7 +167,8 @@ struct FaultEstimatorParams {
   /// - model: coupled or independent.
   /// - finite and > 0: filter_natural_hz, filter_damping (the filter of docs/theory.md §11.2
   ///   needs a positive wn and zeta), thrust_noise_std, torque_noise_std, coupling_std,
-  ///   common_mode_std (they are the measurement variances the EKF divides by), jump_threshold, max_dt_s.
+  ///   common_mode_std, unequal_common_mode_std (they are the measurement variances the EKF
+  ///   divides by), jump_threshold, max_dt_s.
   /// - finite and >= 0: motor_time_constant_up_s and _down_s (0: no motor lag),
   ///   fault_prior_std, fault_walk_std, fault_jump_std, scale_prior_std, scale_walk_std,
   ///   bias_prior_std, bias_walk_std (0: that parameter known / not walking), startup_s,
@@ -206,6 +213,7 @@ struct FaultEstimatorParams {
     e |= flag_unless(is_non_negative(bias_walk_std), F::bias_walk_std);
     e |= flag_unless(is_positive(coupling_std), F::coupling_std);
     e |= flag_unless(is_positive(common_mode_std), F::common_mode_std);
+    e |= flag_unless(is_positive(unequal_common_mode_std), F::unequal_common_mode_std);
     const bool theta_max_ok = theta_max > Scalar(0) && theta_max < Scalar(1);
     e |= flag_unless(theta_max_ok, F::theta_max);
     e |= flag_unless(scale_min > Scalar(0) && scale_min <= Scalar(1), F::scale_min);
@@ -269,6 +277,7 @@ struct FaultEstimatorParams {
     case F::telemetry_delay_steps: return "telemetry_delay_steps";
     case F::correction_interval: return "correction_interval";
     case F::common_mode_std: return "common_mode_std";
+    case F::unequal_common_mode_std: return "unequal_common_mode_std";
     default: return "none";
   }
 }
@@ -719,16 +728,30 @@ class FaultEstimator {
   }
 
   // The common mode's anchor (docs/theory.md §11.12): the pseudo-measurement
-  // mean_s(theta_alpha_s) = 0 with variance r, an EKF row update with H = (1/4, 1/4, 1/4, 1/4,
-  // 0, ...), so P H is the mean of P's first four columns.
-  QUADFTC_NOINLINE void anchor_common_mode(Scalar r, int n) noexcept {
+  // h^T theta_alpha = target, an EKF row update with H = (h, 0, ...) and variance
+  // std^2 per_sample. h = e_k for the smallest theta_alpha_k (at least one rotor healthy,
+  // std common_mode_std), or (1/4, 1/4, 1/4, 1/4) with target 0 while an unequal loss is
+  // isolated (unequal_common_mode_std).
+  QUADFTC_NOINLINE void anchor_common_mode(Scalar per_sample, int n) noexcept {
+    Scalar h[4] = {Scalar(0.25), Scalar(0.25), Scalar(0.25), Scalar(0.25)};
+    Scalar std_dev = params_.unequal_common_mode_std;
+    Scalar target = Scalar(0);
+    if (!unequal_) {
+      int k = 0;
+      for (int s = 1; s < 4; ++s) k = p_(s) < p_(k) ? s : k;
+      for (int s = 0; s < 4; ++s) h[s] = s == k ? Scalar(1) : Scalar(0);
+      std_dev = params_.common_mode_std;
+      // The smallest of three unbiased estimates of zero lies 0.846 of their std below it
+      // (docs/theory.md §11.12); the filter's own std of theta_k stands for theirs.
+      target = Scalar(-0.846) * std::sqrt(cov_(k, k) > Scalar(0) ? cov_(k, k) : Scalar(0));
+    }
     Scalar ph[kMaxParams];
-    for (int i = 0; i < n; ++i) ph[i] = Scalar(0.25) * (cov_(i, 0) + cov_(i, 1) + cov_(i, 2) + cov_(i, 3));
+    for (int i = 0; i < n; ++i) ph[i] = h[0] * cov_(i, 0) + h[1] * cov_(i, 1) + h[2] * cov_(i, 2) + h[3] * cov_(i, 3);
     // cppcheck-suppress uninitvar ; n = parameter_count() is 8 or 12, so the loop set ph[0..3]
-    const Scalar s = r + Scalar(0.25) * (ph[0] + ph[1] + ph[2] + ph[3]);
+    const Scalar s = std_dev * std_dev * per_sample + h[0] * ph[0] + h[1] * ph[1] + h[2] * ph[2] + h[3] * ph[3];
     if (!(s > Scalar(0) && s <= std::numeric_limits<Scalar>::max())) return;
     const Scalar inv_s = Scalar(1) / s;
-    const Scalar gain = Scalar(-0.25) * (p_(0) + p_(1) + p_(2) + p_(3)) * inv_s;
+    const Scalar gain = (target - (h[0] * p_(0) + h[1] * p_(1) + h[2] * p_(2) + h[3] * p_(3))) * inv_s;
     for (int i = 0; i < n; ++i) p_(i) += ph[i] * gain;
     for (int j = 0; j < n; ++j) {  // P -= P H H^T P / s on the upper triangle, mirrored
       const Scalar a = ph[j] * inv_s;
@@ -958,7 +981,7 @@ class FaultEstimator {
     // with the information of the corrections since.
     if (++anchor_count_ >= kAnchorEvery) {
       anchor_count_ = 0;
-      anchor_common_mode(params_.common_mode_std * params_.common_mode_std * per_sample / Scalar(kAnchorEvery), n);
+      anchor_common_mode(per_sample / Scalar(kAnchorEvery), n);
     }
     project(n);
   }

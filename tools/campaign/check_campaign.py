@@ -11,7 +11,7 @@ import sys
 
 REQUIRED = ["scenario", "controller", "mode", "rotor", "alpha", "beta", "shape", "mismatch", "seed", "finite",
             "recovered", "peak_tilt_deg", "rms_tilt_deg", "recovery_time_s", "altitude_loss_m",
-            "est_error_faulted", "est_error_thrust_0p5s", "est_error_drag_0p5s", "drag_low_confidence_0p5s",
+            "est_error_faulted", "est_lag_error", "est_error_thrust_0p5s", "est_error_drag_0p5s", "drag_low_confidence_0p5s",
             "max_est_healthy", "detect_time_s", "false_detections"]
 ESTIMATING = {"adaptive", "adaptive-gradient", "indi-adaptive", "indi-estimator", "adaptive-independent"}  # rows with estimates (controller_registry.hpp)
 
@@ -57,6 +57,12 @@ def main():
             fail("%s: max_est_healthy must be given exactly for the estimating laws" % name)
         if est and r["rotor"] >= 1 and r["finite"] and r["est_error_faulted"] is None:
             fail("%s: faulted run without est_error_faulted" % name)
+        lag = r["est_lag_error"]
+        if (lag is not None) and (not est or r["rotor"] == 0 or not lag >= 0.0):
+            fail("%s: est_lag_error must be a non-negative number of a faulted run of an estimating law, got %r" %
+                 (name, lag))
+        if est and r["rotor"] >= 1 and r["finite"] and lag is None:
+            fail("%s: faulted run without est_lag_error" % name)
         parts = (r["est_error_thrust_0p5s"], r["est_error_drag_0p5s"])
         both = r.get("est_error_faulted_0p5s")
         if (both is None) != (None in parts):

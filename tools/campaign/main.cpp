@@ -130,6 +130,7 @@ struct Record {
   double est_error_thrust_0p5s = kNaN;     // the same, thrust parts alone
   double est_error_drag_0p5s = kNaN;       // the same, drag parts alone
   bool drag_low_confidence_0p5s = false;   // then, every faulted rotor's drag part reported low confidence
+  double est_lag_error = kNaN;             // from onset + 0.5 s: thrust parts against the truth's last 0.5 s
   double max_est_healthy = kNaN;           // largest estimate on a never-faulted rotor, whole run
   double detect_time_s = kNaN;             // onset -> the faulted rotor flagged
   int false_detections = 0;                // rising flags on never-faulted rotors, or before onset
@@ -205,6 +206,15 @@ Record fly(const Case& c, const Law& law, bool estimates, const std::string& ser
   }
   Record rec;
   EstimateAdapter adapter;
+  // est_lag_error: every 10 ms from onset + 0.5 s, the distance of each faulted rotor's
+  // thrust-part estimate from the range its truth 1 - alpha covered over the last 0.5 s
+  // (50 buckets of 10 ms, each with the truth's range). Zero lag and an exact estimate give 0;
+  // a ramp followed 0.5 s late, or an on/off fault caught within 0.5 s of each switch, too.
+  constexpr int kBuckets = 50;
+  constexpr long kBucketSteps = 10;
+  std::array<std::array<double, kBuckets>, 4> lo{}, hi{};
+  double lag_error = 0.0;
+  bool lag_evaluated = false;
   std::uint8_t prev = 0u;
   double max_healthy = 0.0;
   const long steps = loop.step_count();
@@ -237,6 +247,27 @@ Record fly(const Case& c, const Law& law, bool estimates, const std::string& ser
       }
     }
     prev = v.detected;
+    {
+      const auto b = static_cast<std::size_t>((i / kBucketSteps) % kBuckets);
+      const bool first = i % kBucketSteps == 0;
+      for (int s = 0; s < 4; ++s) {
+        const auto u = static_cast<std::size_t>(s);
+        const double truth = 1.0 - static_cast<double>(r.alpha(s));
+        lo[u][b] = first ? truth : std::min(lo[u][b], truth);
+        hi[u][b] = first ? truth : std::max(hi[u][b], truth);
+      }
+      if ((i + 1) % kBucketSteps == 0 && t >= onset + 0.5) {
+        lag_evaluated = true;
+        for (int s = 0; s < 4; ++s) {
+          const auto u = static_cast<std::size_t>(s);
+          if (!faulted[u]) continue;
+          const double low = *std::min_element(lo[u].begin(), lo[u].end());
+          const double high = *std::max_element(hi[u].begin(), hi[u].end());
+          const double e = v.thrust_loss[u];
+          lag_error = std::max({lag_error, low - e, e - high});
+        }
+      }
+    }
     if (std::isnan(rec.est_error_faulted_0p5s) && t >= onset + 0.5) {
       rec.est_error_faulted_0p5s = err_faulted();
       rec.est_error_thrust_0p5s = err_faulted(0);
@@ -275,8 +306,10 @@ Record fly(const Case& c, const Law& law, bool estimates, const std::string& ser
   rec.max_yaw_drift_deg = static_cast<double>(m.max_abs_yaw_drift_deg());
   if (estimates) {
     rec.max_est_healthy = max_healthy;
+    rec.est_lag_error = lag_evaluated ? lag_error : kNaN;
     if (std::isnan(onset)) {
       rec.est_error_faulted = rec.est_error_faulted_0p5s = rec.est_error_thrust_0p5s = rec.est_error_drag_0p5s = kNaN;
+      rec.est_lag_error = kNaN;
     }
   } else {
     rec.est_error_faulted = rec.est_error_faulted_0p5s = rec.detect_time_s = kNaN;
@@ -463,6 +496,7 @@ nlohmann::ordered_json to_json(const Case& c, const Record& r, std::size_t index
   j["est_error_thrust_0p5s"] = num(r.est_error_thrust_0p5s);
   j["est_error_drag_0p5s"] = num(r.est_error_drag_0p5s);
   j["drag_low_confidence_0p5s"] = r.drag_low_confidence_0p5s;
+  j["est_lag_error"] = num(r.est_lag_error);
   j["max_est_healthy"] = num(r.max_est_healthy);
   j["detect_time_s"] = num(r.detect_time_s);
   j["false_detections"] = r.false_detections;
