@@ -514,7 +514,7 @@ class FaultEstimator {
   /// into Theta, as the report's and a law's are): the filter's modelled thrust
   /// c M_0 diag(1 - theta_alpha_hat) W_f over M_0 diag(1 - theta) W_f, in [scale_min, scale_max];
   /// c while that thrust is not positive (no data). docs/theory.md §11.13.
-  [[nodiscard]] Scalar thrust_scale_for(const Vec& theta) const noexcept {
+  [[nodiscard]] QUADFTC_NOINLINE Scalar thrust_scale_for(const Vec& theta) const noexcept {
     const Vec wf = filtered_omega_sq();
     const Scalar given = mixer_.row(0).dot((Vec::Ones() - theta).cwiseProduct(wf));
     if (!(given > Scalar(0))) return p_(kScale);  // false for NaN
