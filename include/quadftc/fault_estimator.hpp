@@ -117,11 +117,11 @@ struct FaultEstimatorParams {
   Scalar coupling_std = Scalar(0.1);            ///< independent: pseudo-measurement theta_b - theta_a = 0
   /// Pseudo-measurement "the smallest theta_alpha_s is 0" (at least one rotor healthy) with
   /// this std per sample: holds the common mode of the faults against c where the data do not
-  /// see it (docs/theory.md §11.12).
+  /// see it (docs/theory.md §11.12, §11.14).
   Scalar common_mode_std = Scalar(0.1);
   /// While the report isolates an unequal loss (FaultReport::unequal_loss), the thrust-part
   /// states below zero are its evidence (§11.7); the common mode is then held by
-  /// mean_s(theta_alpha_s) = 0 with this std per sample instead (docs/theory.md §11.12).
+  /// mean_s(theta_alpha_s) = 0 with this std per sample instead (docs/theory.md §11.14).
   Scalar unequal_common_mode_std = Scalar(1);
   Scalar theta_max = Scalar(0.9);               ///< upper bound of Theta, in (0, 1)
   Scalar scale_min = Scalar(0.5);               ///< box of c
@@ -727,7 +727,7 @@ class FaultEstimator {
     }
   }
 
-  // The common mode's anchor (docs/theory.md §11.12): the pseudo-measurement
+  // The common mode's anchor (docs/theory.md §11.12, §11.14): the pseudo-measurement
   // h^T theta_alpha = target, an EKF row update with H = (h, 0, ...) and variance
   // std^2 per_sample. h = e_k for the smallest theta_alpha_k (at least one rotor healthy,
   // std common_mode_std), or (1/4, 1/4, 1/4, 1/4) with target 0 while an unequal loss is
@@ -742,7 +742,7 @@ class FaultEstimator {
       for (int s = 0; s < 4; ++s) h[s] = s == k ? Scalar(1) : Scalar(0);
       std_dev = params_.common_mode_std;
       // The smallest of three unbiased estimates of zero lies 0.846 of their std below it
-      // (docs/theory.md §11.12); the filter's own std of theta_k stands for theirs.
+      // (docs/theory.md §11.14); the filter's own std of theta_k stands for theirs.
       target = Scalar(-0.846) * std::sqrt(cov_(k, k) > Scalar(0) ? cov_(k, k) : Scalar(0));
     }
     Scalar ph[kMaxParams];
