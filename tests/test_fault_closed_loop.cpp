@@ -642,11 +642,11 @@ TEST(FaultClosedLoop, AMinuteOfHoverLeavesTheCommonModeAndAFaultAfterItIsFound) 
 
 }  // namespace
 
-// docs/theory.md §11.12: an intermittent fault (rotor 1 at alpha = beta = 0.8, 0.5 s on /
+// docs/theory.md §11.14: an intermittent fault (rotor 1 at alpha = beta = 0.8, 0.5 s on /
 // 0.5 s off from 3 s, altitude hold) is followed both ways: 0.5 s after every switch the
 // report's estimate of rotor 1 is within 0.03 of the truth, and the healthy rotors stay
-// <= 0.03. With the mean-zero anchor each switch pushed every estimate up along the c-theta
-// ridge, and the estimate 0.5 s after the fifth heal was 0.05.
+// <= 0.03. With the mean-zero anchor of §11.12 each switch pushed every estimate up along the
+// c-theta ridge: 0.5 s after a heal the estimate was up to 0.053.
 TEST(FaultClosedLoop, IntermittentFaultIsFollowedBothWays) {
   sim::Scenario<S> sc{};
   sc.name = "intermittent";
