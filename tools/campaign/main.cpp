@@ -32,6 +32,7 @@
 
 #include "controller_registry.hpp"
 #include "guarded_main.hpp"
+#include "lag_error.hpp"
 #include "telemetry_options.hpp"
 #include "quadftc/fault_estimator.hpp"
 #include "quadftc/sim/closed_loop.hpp"
@@ -208,13 +209,8 @@ Record fly(const Case& c, const Law& law, bool estimates, const std::string& ser
   EstimateAdapter adapter;
   // est_lag_error: every 10 ms from onset + 0.5 s, the distance of each faulted rotor's
   // thrust-part estimate from the range its truth 1 - alpha covered over the last 0.5 s
-  // (50 buckets of 10 ms, each with the truth's range). Zero lag and an exact estimate give 0;
-  // a ramp followed 0.5 s late, or an on/off fault caught within 0.5 s of each switch, too.
-  constexpr int kBuckets = 50;
-  constexpr long kBucketSteps = 10;
-  std::array<std::array<double, kBuckets>, 4> lo{}, hi{};
-  double lag_error = 0.0;
-  bool lag_evaluated = false;
+  // (50 buckets of 10 steps; lag_error.hpp).
+  quadftc::cli::LagError<50> lag(10);
   std::uint8_t prev = 0u;
   double max_healthy = 0.0;
   const long steps = loop.step_count();
@@ -248,25 +244,9 @@ Record fly(const Case& c, const Law& law, bool estimates, const std::string& ser
     }
     prev = v.detected;
     {
-      const auto b = static_cast<std::size_t>((i / kBucketSteps) % kBuckets);
-      const bool first = i % kBucketSteps == 0;
-      for (int s = 0; s < 4; ++s) {
-        const auto u = static_cast<std::size_t>(s);
-        const double truth = 1.0 - static_cast<double>(r.alpha(s));
-        lo[u][b] = first ? truth : std::min(lo[u][b], truth);
-        hi[u][b] = first ? truth : std::max(hi[u][b], truth);
-      }
-      if ((i + 1) % kBucketSteps == 0 && t >= onset + 0.5) {
-        lag_evaluated = true;
-        for (int s = 0; s < 4; ++s) {
-          const auto u = static_cast<std::size_t>(s);
-          if (!faulted[u]) continue;
-          const double low = *std::min_element(lo[u].begin(), lo[u].end());
-          const double high = *std::max_element(hi[u].begin(), hi[u].end());
-          const double e = v.thrust_loss[u];
-          lag_error = std::max({lag_error, low - e, e - high});
-        }
-      }
+      std::array<double, 4> truth{};
+      for (int s = 0; s < 4; ++s) truth[static_cast<std::size_t>(s)] = 1.0 - static_cast<double>(r.alpha(s));
+      lag.add(i, truth, v.thrust_loss, faulted, t >= onset + 0.5);
     }
     if (std::isnan(rec.est_error_faulted_0p5s) && t >= onset + 0.5) {
       rec.est_error_faulted_0p5s = err_faulted();
@@ -306,7 +286,7 @@ Record fly(const Case& c, const Law& law, bool estimates, const std::string& ser
   rec.max_yaw_drift_deg = static_cast<double>(m.max_abs_yaw_drift_deg());
   if (estimates) {
     rec.max_est_healthy = max_healthy;
-    rec.est_lag_error = lag_evaluated ? lag_error : kNaN;
+    rec.est_lag_error = lag.evaluated() ? lag.value() : kNaN;
     if (std::isnan(onset)) {
       rec.est_error_faulted = rec.est_error_faulted_0p5s = rec.est_error_thrust_0p5s = rec.est_error_drag_0p5s = kNaN;
       rec.est_lag_error = kNaN;
