@@ -17,7 +17,7 @@ foreach(src IN LISTS quadftc_test_sources)
   # label each: gtest_discover_tests flattens a list-valued property.
   if(name MATCHES "^test_sim_")
     set(label sim)
-  elseif(name STREQUAL "test_identification")
+  elseif(name MATCHES "^test_(identification|lag_error)$")
     set(label tools)
   elseif(name MATCHES "^test_(campaign|adversarial)$")
     set(label closed_loop)
@@ -26,6 +26,11 @@ foreach(src IN LISTS quadftc_test_sources)
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label})
 endforeach()
+
+# quadftc-campaign's est_lag_error (tools/common/lag_error.hpp).
+if(TARGET test_lag_error)
+  target_include_directories(test_lag_error PRIVATE ${PROJECT_SOURCE_DIR}/tools/common)
+endif()
 
 # The closed-loop campaigns fly minutes of simulated flight; with Eigen at -O0 that takes
 # many minutes, so they are optimised in Debug too (asserts stay on).
