@@ -282,6 +282,9 @@ struct SplitOutcome {
   bool detected = false, unequal = false, drag_low_confidence = false;
   S detect_s = std::numeric_limits<S>::infinity();  // first detection of a faulted rotor after onset
   S mean_before = 0, scale_before = 1;  // the filter's mean thrust part and c the step before onset
+  // AdaptiveFtc's own estimates (its B_hat), from onset + 0.5 s: the faulted rotors' thrust-part
+  // error and the largest thrust part on a healthy rotor; rms true tilt over [onset, end] [deg].
+  S law_thrust_error = 0, law_max_healthy = 0, rms_tilt_deg = 0;
 };
 
 // Step fault (alpha, beta) at onset_s, 3 s more of flight, altitude hold, composite law.
@@ -299,10 +302,18 @@ SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta, S onset_s = S(3
                                                    sim::make_adaptive<S>(false, true, quadftc::AdaptationMethod::composite));
   SplitOutcome o;
   std::uint8_t prev = 0u;
+  S tilt_sq = 0;
+  long tilt_n = 0;
   const long n = loop.step_count();
   for (long k = 0; k < n; ++k) {
-    const S t = loop.step().t_s;
+    const sim::StepRecord<S> r = loop.step();
+    const S t = r.t_s;
     const auto& f = loop.controller().fault_report();
+    if (t >= onset_s) {
+      const S tilt = quadftc::tilt_angle<S>(r.attitude) * S(180) / quadftc::Constants<S>::pi();
+      tilt_sq += tilt * tilt;
+      ++tilt_n;
+    }
     if (t < onset_s) {  // kept from the last step before the onset
       const auto& p = loop.controller().estimator().parameters();
       o.mean_before = p.head<4>().mean();
@@ -315,6 +326,12 @@ SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta, S onset_s = S(3
       if (rising && (!faulted || t < onset_s)) ++o.false_detections;
       if (rising && faulted && t >= onset_s) o.detect_s = std::min(o.detect_s, t - onset_s);
       if (t < onset_s + S(0.5)) continue;
+      const S law = loop.controller().theta_rho_hat()(s);
+      if (faulted) {
+        o.law_thrust_error = std::max(o.law_thrust_error, std::abs(law - (S(1) - alpha_beta[0](s))));
+      } else {
+        o.law_max_healthy = std::max(o.law_max_healthy, law);
+      }
       if (faulted) {
         o.worst_thrust_error = std::max(o.worst_thrust_error, std::abs(f.theta(s) - (S(1) - alpha_beta[0](s))));
         o.worst_drag_error = std::max(o.worst_drag_error, std::abs(f.theta_drag(s) - (S(1) - alpha_beta[1](s))));
@@ -324,6 +341,7 @@ SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta, S onset_s = S(3
     }
     prev = f.detected;
   }
+  o.rms_tilt_deg = tilt_n > 0 ? std::sqrt(tilt_sq / static_cast<S>(tilt_n)) : S(0);
   const auto& f = loop.controller().fault_report();
   o.unequal = f.unequal_loss;
   o.detected = f.detected != 0u;
@@ -350,6 +368,27 @@ TEST(FaultClosedLoop, UnequalLossIsIsolatedToTheFaultedRotor) {
       EXPECT_TRUE(o.worst_drag_error <= S(0.05) || o.drag_low_confidence);
       EXPECT_LE(o.max_healthy, S(0.03));
       EXPECT_EQ(o.false_detections, 0);
+    }
+  }
+}
+
+// docs/theory.md §11.15: while the report isolates an unequal loss, the composite law
+// allocates with the report's theta and theta_drag. The coupled law's own fit cannot hold
+// alpha != beta: projection keeps every theta >= 0, and the yaw row's mismatch then lands on
+// the healthy rotors that spin the other way (0.07 on rotors 2 and 4 for prop damage on rotor
+// 1). Checked against the plant's truth: the law's thrust part on the faulted rotor and on
+// the healthy ones, from onset + 0.5 s.
+TEST(FaultClosedLoop, UnequalLossIsFlownWithTheIsolatedEffectiveness) {
+  for (int rotor = 0; rotor < 4; ++rotor) {
+    for (const auto& ab : {std::pair<S, S>{S(0.7), S(0.85)}, std::pair<S, S>{S(0.75), S(0.5)}}) {
+      std::array<Vec4<S>, 2> fault{Vec4<S>::Ones(), Vec4<S>::Ones()};
+      fault[0](rotor) = ab.first;
+      fault[1](rotor) = ab.second;
+      const SplitOutcome o = fly_split(fault);
+      std::printf("rotor %d alpha %.2f beta %.2f: law thrust error %.4f, law max healthy %.4f, rms tilt %.3f deg\n",
+                  rotor + 1, ab.first, ab.second, o.law_thrust_error, o.law_max_healthy, o.rms_tilt_deg);
+      EXPECT_LE(o.law_thrust_error, S(0.03));
+      EXPECT_LE(o.law_max_healthy, S(0.03));
     }
   }
 }

@@ -305,6 +305,9 @@ class AdaptiveFtc {
   [[nodiscard]] Status adapt(const LawOutput<Scalar>& out, const AllocationT& allocation, Scalar dt_s) noexcept {
     if (status_ != Status::ok) return Status::bad_params;  // invalid configuration: nothing adapts
     if (!(dt_s > Scalar(0) && dt_s <= max_dt_s_)) return Status::bad_dt;  // NaN fails too
+    if constexpr (kEstimator) {
+      if (composite() && estimator_.ready() && estimator_.report().unequal_loss) return adopt_isolated_report();
+    }
     if (composite()) return adapt_general(out, allocation, dt_s);
     return adapt_gradient(out, allocation, dt_s);
   }
@@ -463,6 +466,18 @@ class AdaptiveFtc {
     return st;
   }
 
+
+  /// Composite, while the report isolates an unequal loss: B_hat from the report's theta and
+  /// theta_drag (clamped into Theta), which the coupled model cannot represent; the
+  /// estimates continue from there when the isolation ends (docs/theory.md §11.15).
+  QUADFTC_NOINLINE Status adopt_isolated_report() noexcept {
+    const FaultReport<Scalar>& r = estimator_.report();
+    theta_rho_hat_ = r.theta.cwiseMax(theta_min_).cwiseMin(theta_max_);
+    theta_kappa_hat_ = r.theta_drag.cwiseMax(theta_min_).cwiseMin(theta_max_);
+    update_effectiveness();
+    const bool on_bound = theta_rho_hat_.maxCoeff() >= theta_max_ || theta_kappa_hat_.maxCoeff() >= theta_max_;
+    return on_bound ? Status::estimate_on_bound : Status::ok;
+  }
 
   /// Composite: adds the gradient of the estimator's filtered prediction error to the rates.
   void add_prediction_gradient(unsigned saturated, Vec& rate_rho, Vec& rate_kappa) const noexcept {
