@@ -285,6 +285,7 @@ struct SplitOutcome {
   // AdaptiveFtc's own estimates (its B_hat), from onset + 0.5 s: the faulted rotors' thrust-part
   // error and the largest thrust part on a healthy rotor; rms true tilt over [onset, end] [deg].
   S law_thrust_error = 0, law_max_healthy = 0, rms_tilt_deg = 0;
+  int unequal_drops = 0;  // falling edges of FaultReport::unequal_loss from onset + 0.5 s
 };
 
 // Step fault (alpha, beta) at onset_s, 3 s more of flight, altitude hold, composite law.
@@ -304,6 +305,7 @@ SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta, S onset_s = S(3
   std::uint8_t prev = 0u;
   S tilt_sq = 0;
   long tilt_n = 0;
+  bool unequal_before = false;
   const long n = loop.step_count();
   for (long k = 0; k < n; ++k) {
     const sim::StepRecord<S> r = loop.step();
@@ -319,6 +321,8 @@ SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta, S onset_s = S(3
       o.mean_before = p.head<4>().mean();
       o.scale_before = p(quadftc::FaultEstimator<S>::kScale);
     }
+    if (t >= onset_s + S(0.5) && !f.unequal_loss && unequal_before) ++o.unequal_drops;
+    unequal_before = f.unequal_loss;
     for (int s = 0; s < 4; ++s) {
       const auto bit = static_cast<std::uint8_t>(1u << s);
       const bool faulted = alpha_beta[0](s) < S(1) || alpha_beta[1](s) < S(1);
@@ -389,6 +393,32 @@ TEST(FaultClosedLoop, UnequalLossIsFlownWithTheIsolatedEffectiveness) {
                   rotor + 1, ab.first, ab.second, o.law_thrust_error, o.law_max_healthy, o.rms_tilt_deg);
       EXPECT_LE(o.law_thrust_error, S(0.03));
       EXPECT_LE(o.law_max_healthy, S(0.03));
+    }
+  }
+}
+
+// docs/theory.md §11.16: a small split leaves the coupled point's second fault near
+// release_threshold, where noise switched the Occam test and with it the report (and the
+// composite law's B_hat) on and off, about 140 times in 2.5 s for rotor 1 at (0.8, 0.9).
+// Once the isolation stands, the coupled point's rotors count as faulted down to
+// unequal_threshold. Checked from onset + 0.5 s: the isolation never drops, stands at the
+// end, and the report is right about the faulted rotor and the healthy ones.
+TEST(FaultClosedLoop, SmallSplitIsolationDoesNotChatter) {
+  for (int rotor = 0; rotor < 4; ++rotor) {
+    for (const auto& ab : {std::pair<S, S>{S(0.8), S(0.9)}, std::pair<S, S>{S(0.85), S(0.925)}}) {
+      std::array<Vec4<S>, 2> fault{Vec4<S>::Ones(), Vec4<S>::Ones()};
+      fault[0](rotor) = ab.first;
+      fault[1](rotor) = ab.second;
+      const SplitOutcome o = fly_split(fault);
+      std::printf("rotor %d alpha %.3f beta %.3f: unequal drops %d, unequal at the end %d, thrust error %.4f, drag "
+                  "error %.4f (low confidence %d), max healthy %.4f\n",
+                  rotor + 1, ab.first, ab.second, o.unequal_drops, o.unequal, o.worst_thrust_error, o.worst_drag_error,
+                  o.drag_low_confidence, o.max_healthy);
+      EXPECT_EQ(o.unequal_drops, 0);
+      EXPECT_TRUE(o.unequal);
+      EXPECT_TRUE(o.worst_drag_error <= S(0.05) || o.drag_low_confidence);
+      EXPECT_LE(o.worst_thrust_error, S(0.03));
+      EXPECT_LE(o.max_healthy, S(0.03));
     }
   }
 }

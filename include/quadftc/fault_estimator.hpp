@@ -553,6 +553,7 @@ class FaultEstimator {
     above_s_.setZero();
     below_s_.setZero();
     unequal_ = false;
+    isolated_ = false;
     report_due_ = false;
     noise_floor_(0) = params_.thrust_noise_std * params_.thrust_noise_std;
     noise_floor_.template tail<3>().setConstant(params_.torque_noise_std * params_.torque_noise_std);
@@ -1095,6 +1096,7 @@ class FaultEstimator {
       unequal_ = false;
     }
     report_.unequal_loss = unequal_ && isolate();
+    if (!unequal_) isolated_ = false;
   }
 
   // Unequal loss (docs/theory.md §11.7): the thrust part is the smallest theta >= 0 that
@@ -1103,6 +1105,8 @@ class FaultEstimator {
   // to c, the yaw row's to the drag parts, rotor by rotor from the largest thrust part.
   // Returns false (report unchanged) when the geometry gives no such point.
   QUADFTC_COLD bool isolate() noexcept {
+    const bool stood = isolated_;
+    isolated_ = false;
     const Vec wf = filtered_omega_sq();
     Vec n0, n1;
     for (int s = 0; s < 4; ++s) {
@@ -1117,11 +1121,16 @@ class FaultEstimator {
     // fit shifted along n0 alone, the yaw row kept), and with at least one. So a coupled
     // point with at most one faulted rotor ends it here, before the QP.
     const Scalar release = params_.release_threshold;
-    const auto faults = [release](const Vec& t) noexcept {
+    const auto faults_above = [](const Vec& t, Scalar threshold) noexcept {
       int count = 0;
-      for (int s = 0; s < 4; ++s) count += t(s) >= release ? 1 : 0;
+      for (int s = 0; s < 4; ++s) count += t(s) >= threshold ? 1 : 0;
       return count;
     };
+    const auto faults = [&faults_above, release](const Vec& t) noexcept { return faults_above(t, release); };
+    // Hysteresis (docs/theory.md §11.16): once the isolation stands, a rotor of the coupled
+    // point counts as faulted down to unequal_threshold, so noise on a small split does not
+    // switch the report (and the composite law's B_hat) on and off.
+    const Scalar coupled_threshold = stood ? params_.unequal_threshold : release;
     Scalar lo = -std::numeric_limits<Scalar>::infinity(), hi = std::numeric_limits<Scalar>::infinity();
     for (int s = 0; s < 4; ++s) {
       if (n0(s) == Scalar(0)) continue;
@@ -1133,7 +1142,8 @@ class FaultEstimator {
     if (!(g00 > Scalar(0))) return false;
     // No coupled point with theta >= 0 (lo > hi): more faults than rotors, so any isolation
     // with at least one faulted rotor needs fewer.
-    const int coupled_faults = lo <= hi ? faults(pa + clamp(-n0.dot(pa) / g00, lo, hi) * n0) : 5;
+    const int coupled_faults =
+        lo <= hi ? faults_above(pa + clamp(-n0.dot(pa) / g00, lo, hi) * n0, coupled_threshold) : 5;
     if (coupled_faults <= 1) return false;
     // The nearest thrust part with theta >= 0 along the two unseen directions.
     Vec best;
@@ -1141,6 +1151,7 @@ class FaultEstimator {
     const Vec theta_a = best.cwiseMax(Scalar(0)).cwiseMin(params_.theta_max);
     const int isolated_faults = faults(theta_a);
     if (isolated_faults == 0 || isolated_faults >= coupled_faults) return false;
+    isolated_ = true;
     // Thrust row: c keeps the fit's collective thrust.
     report_.thrust_scale = thrust_scale_for(theta_a);
     // Yaw row: the drag parts keep the fit's yaw torque, the difference placed on the faulted
@@ -1266,6 +1277,7 @@ class FaultEstimator {
   Vec speed_sum_ = Vec::Zero();
   bool filters_ready_ = false;
   bool unequal_ = false;
+  bool isolated_ = false;  // the last isolate() stood (its Occam hysteresis)
   bool report_due_ = false;  // correction_interval > 1: the last step corrected, the report follows
   Scalar ad11_{}, ad12_{}, ad21_{}, ad22_{}, bd1_{}, bd2_{};
   Scalar gain_up_ = Scalar(1);
