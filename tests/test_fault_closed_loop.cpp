@@ -423,6 +423,61 @@ TEST(FaultClosedLoop, SmallSplitIsolationDoesNotChatter) {
   }
 }
 
+// docs/theory.md §11.17: a plant motor twice as slow as the estimator's model (50 ms against
+// its 12.5 / 25 ms) with rotor 1 at alpha = beta = 0.8. The fit's thrust parts dip below
+// -unequal_threshold after command changes, so the gate opens although the loss is equal.
+// The roll and pitch rows' innovations are then far above their noise, and the isolation is
+// refused. Measured from onset + 0.5 s: the share of steps the report isolates an unequal
+// loss, with the noise gate and without it (unequal_max_noise_scale = noise_max_scale).
+struct LagOutcome {
+  S unequal_share = 0, rms_tilt_deg = 0;
+};
+
+LagOutcome fly_slow_motor(S noise_gate, unsigned seed) {
+  sim::Scenario<S> sc = sim::make_scenario<S>(sim::ScenarioId::exp1, S(3), S(6));
+  sim::SimConfig<S> cfg = sim::default_config<S>(sc, seed);
+  cfg.altitude_loop = true;
+  cfg.mismatch.motor_time_constant_up_s = S(0.05);
+  cfg.mismatch.motor_time_constant_down_s = S(0.05);
+  const quadftc::VehicleParams<S> v = quadftc::presets::paper_testbed<S>();
+  quadftc::AdaptiveOptions<S> ao;
+  ao.method = quadftc::AdaptationMethod::composite;
+  ao.estimator.unequal_max_noise_scale = noise_gate;
+  sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop(
+      cfg, quadftc::AdaptiveFtc<S>(v, quadftc::presets::tuned_gains<S>(), quadftc::presets::tuned_adaptation<S>(),
+                                   quadftc::plus_mixer<S>(v), sim::law_options<S>(true), ao));
+  LagOutcome o;
+  long flagged = 0, after = 0, tilt_n = 0;
+  S tilt_sq = 0;
+  const long n = loop.step_count();
+  for (long k = 0; k < n; ++k) {
+    const sim::StepRecord<S> r = loop.step();
+    if (r.t_s >= S(3)) {
+      const S tilt = quadftc::tilt_angle<S>(r.attitude) * S(180) / quadftc::Constants<S>::pi();
+      tilt_sq += tilt * tilt;
+      ++tilt_n;
+    }
+    if (r.t_s < S(3.5)) continue;
+    ++after;
+    if (loop.controller().fault_report().unequal_loss) ++flagged;
+  }
+  o.unequal_share = static_cast<S>(flagged) / static_cast<S>(after);
+  o.rms_tilt_deg = std::sqrt(tilt_sq / static_cast<S>(tilt_n));
+  return o;
+}
+
+TEST(FaultClosedLoop, SlowMotorIsNotReadAsUnequalLoss) {
+  const S off = quadftc::FaultEstimatorParams<S>{}.noise_max_scale;  // the gate never closes
+  for (unsigned seed : {1u, 2u}) {
+    const LagOutcome with = fly_slow_motor(quadftc::FaultEstimatorParams<S>{}.unequal_max_noise_scale, seed);
+    const LagOutcome without = fly_slow_motor(off, seed);
+    std::printf("seed %u: unequal share %.3f (without the noise gate %.3f), rms tilt %.3f deg (%.3f)\n", seed,
+                with.unequal_share, without.unequal_share, with.rms_tilt_deg, without.rms_tilt_deg);
+    EXPECT_LE(with.unequal_share, S(0.02));
+    EXPECT_LT(with.rms_tilt_deg, without.rms_tilt_deg);
+  }
+}
+
 // docs/theory.md §11.6: rotor 1 at 80 % speed (alpha = beta = 0.64, the speed-loss scenario)
 // is beyond the rotors' limit with yaw, so the allocator gives up yaw (yaw_reduced) and the
 // vehicle spins. The growing yaw error is the allocator's choice, not a model error: the

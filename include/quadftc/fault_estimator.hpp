@@ -87,6 +87,7 @@ enum class FaultEstimatorField : std::uint64_t {
   correction_interval = 1ull << 32,
   common_mode_std = 1ull << 33,
   unequal_common_mode_std = 1ull << 34,
+  unequal_max_noise_scale = 1ull << 35,
 };
 namespace detail {
 template <>
@@ -139,6 +140,11 @@ struct FaultEstimatorParams {
   /// -unequal_threshold means the fit needs a rotor stronger than healthy; until every
   /// thrust-part state is below release_threshold the report isolates the thrust part.
   Scalar unequal_threshold = Scalar(0.02);
+  /// The isolation stands only while the roll and pitch rows' learnt measurement variance
+  /// (§11.8) is at most this multiple of nominal: those rows carry it, and innovations far
+  /// above their noise there mean the model is wrong, not the faults (a motor slower than
+  /// modelled; docs/theory.md §11.17).
+  Scalar unequal_max_noise_scale = Scalar(5);
   /// Measurement noise of each row learnt from its innovations (docs/theory.md §11.8):
   /// time constant of the average [s] (0: the noise stds above, fixed) and the largest
   /// variance it may reach, as a multiple of the nominal one (never below nominal).
@@ -181,7 +187,8 @@ struct FaultEstimatorParams {
   ///   detect_threshold < 1 and <= theta_max (when theta_max is valid): a detectable,
   ///   releasable fault.
   /// - min_confidence in [0, 1], loss_theta_fraction in (0, 1], loss_speed_fraction in [0, 1).
-  /// - unequal_threshold finite and > 0 (theta_max or more: the isolation never runs).
+  /// - unequal_threshold finite and > 0 (theta_max or more: the isolation never runs);
+  ///   unequal_max_noise_scale finite and >= 1 (noise_max_scale or more: no noise gate).
   /// - speed_deficit_time_s finite and > 0; telemetry_delay_steps in [0, 4].
   /// - noise_adapt_time_s finite and >= 0; noise_max_scale finite and >= 1.
   /// - correction_interval in [1, kMaxCorrectionInterval].
@@ -228,6 +235,8 @@ struct FaultEstimatorParams {
     e |= flag_unless(loss_theta_fraction > Scalar(0) && loss_theta_fraction <= Scalar(1), F::loss_theta_fraction);
     e |= flag_unless(loss_speed_fraction >= Scalar(0) && loss_speed_fraction < Scalar(1), F::loss_speed_fraction);
     e |= flag_unless(is_positive(unequal_threshold), F::unequal_threshold);
+    e |= flag_unless(is_positive(unequal_max_noise_scale) && unequal_max_noise_scale >= Scalar(1),
+                     F::unequal_max_noise_scale);
     e |= flag_unless(is_non_negative(noise_adapt_time_s), F::noise_adapt_time_s);
     e |= flag_unless(is_positive(noise_max_scale) && noise_max_scale >= Scalar(1), F::noise_max_scale);
     e |= flag_unless(is_positive(speed_deficit_time_s), F::speed_deficit_time_s);
@@ -278,6 +287,7 @@ struct FaultEstimatorParams {
     case F::correction_interval: return "correction_interval";
     case F::common_mode_std: return "common_mode_std";
     case F::unequal_common_mode_std: return "unequal_common_mode_std";
+    case F::unequal_max_noise_scale: return "unequal_max_noise_scale";
     default: return "none";
   }
 }
@@ -1095,8 +1105,11 @@ class FaultEstimator {
     } else if (highest < params_.release_threshold) {
       unequal_ = false;
     }
-    report_.unequal_loss = unequal_ && isolate();
-    if (!unequal_) isolated_ = false;
+    // The roll and pitch rows, which the isolation reads, must be as quiet as their noise.
+    const Scalar noise_gate = params_.unequal_max_noise_scale;
+    const bool rows_quiet = noise_var_(1) <= noise_gate * noise_floor_(1) && noise_var_(2) <= noise_gate * noise_floor_(2);
+    report_.unequal_loss = unequal_ && rows_quiet && isolate();
+    if (!unequal_ || !rows_quiet) isolated_ = false;
   }
 
   // Unequal loss (docs/theory.md §11.7): the thrust part is the smallest theta >= 0 that
