@@ -72,11 +72,22 @@ quadftc::PaperAdaptiveFtc<float> adaptive(vehicle, quadftc::presets::tuned_gains
 const quadftc::Allocator<float> allocator(quadftc::allocator_params<float>(vehicle));
 const quadftc::MixerInverse<float> mixer_inverse(mixer);
 
+// The estimator's settings in every kernel below: the defaults with the isolation's noise
+// gate off (docs/theory.md §11.17). The samples are random readings with no dynamics behind
+// them, so their roll and pitch innovations are far above the rows' noise, and with the gate
+// on the unequal-loss isolation would never run on them. Off, it runs where the fit's states
+// say so, and the worst call keeps the path a real unequal loss takes.
+quadftc::FaultEstimatorParams<float> bench_estimator_params() noexcept {
+  quadftc::FaultEstimatorParams<float> p{};
+  p.unequal_max_noise_scale = p.noise_max_scale;
+  return p;
+}
 // What one 1 kHz step of the default loop runs (composite adaptation with the fault
 // estimator), and all the state it keeps between steps.
 quadftc::AdaptiveOptions<float> composite_options() noexcept {
   quadftc::AdaptiveOptions<float> o{};
   o.method = quadftc::AdaptationMethod::composite;
+  o.estimator = bench_estimator_params();
   return o;
 }
 // The same with the estimator corrected every 4th step (FaultEstimatorParams::correction_interval).
@@ -284,9 +295,9 @@ QK_DEFINE(indi_filters) {
   sink = indi_gyro_filter.derivative.sum() + indi_actuator_filter.value.sum();
 }
 
-// The fault estimator alone (FaultEstimator::update, coupled model, default settings): the
-// near-hover IMU samples with the allocation's squared speeds, 1 kHz.
-quadftc::FaultEstimator<float> fault_estimator(vehicle, mixer);
+// The fault estimator alone (FaultEstimator::update, coupled model, bench_estimator_params):
+// the near-hover IMU samples with the allocation's squared speeds, 1 kHz.
+quadftc::FaultEstimator<float> fault_estimator(vehicle, mixer, bench_estimator_params());
 QK_DEFINE(fault_estimator) {
   sink = static_cast<float>(quadftc::bits(
       fault_estimator.update(samples.hover_gyro[i], samples.hover_accel[i], samples.allocation[i].omega_sq, 0.001f)));
@@ -294,7 +305,7 @@ QK_DEFINE(fault_estimator) {
 }
 // ... and corrected every kDecimatedInterval-th step.
 quadftc::FaultEstimatorParams<float> decimated_estimator_params() noexcept {
-  quadftc::FaultEstimatorParams<float> p{};
+  quadftc::FaultEstimatorParams<float> p = bench_estimator_params();
   p.correction_interval = kDecimatedInterval;
   return p;
 }

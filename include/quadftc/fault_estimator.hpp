@@ -1105,11 +1105,8 @@ class FaultEstimator {
     } else if (highest < params_.release_threshold) {
       unequal_ = false;
     }
-    // The roll and pitch rows, which the isolation reads, must be as quiet as their noise.
-    const Scalar noise_gate = params_.unequal_max_noise_scale;
-    const bool rows_quiet = noise_var_(1) <= noise_gate * noise_floor_(1) && noise_var_(2) <= noise_gate * noise_floor_(2);
-    report_.unequal_loss = unequal_ && rows_quiet && isolate();
-    if (!unequal_ || !rows_quiet) isolated_ = false;
+    report_.unequal_loss = unequal_ && isolate();
+    if (!unequal_) isolated_ = false;
   }
 
   // Unequal loss (docs/theory.md §11.7): the thrust part is the smallest theta >= 0 that
@@ -1120,6 +1117,10 @@ class FaultEstimator {
   QUADFTC_COLD bool isolate() noexcept {
     const bool stood = isolated_;
     isolated_ = false;
+    // The roll and pitch rows, which the isolation reads, must be as quiet as their noise
+    // (docs/theory.md §11.17).
+    const Scalar noise_gate = params_.unequal_max_noise_scale;
+    if (!(noise_var_(1) <= noise_gate * noise_floor_(1) && noise_var_(2) <= noise_gate * noise_floor_(2))) return false;
     const Vec wf = filtered_omega_sq();
     Vec n0, n1;
     for (int s = 0; s < 4; ++s) {
