@@ -353,16 +353,21 @@ SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta, S onset_s = S(3
   return o;
 }
 
+// fly_split with one rotor at (alpha, beta), the others healthy.
+SplitOutcome fly_split_on(int rotor, S alpha, S beta) {
+  std::array<Vec4<S>, 2> fault{Vec4<S>::Ones(), Vec4<S>::Ones()};
+  fault[0](rotor) = alpha;
+  fault[1](rotor) = beta;
+  return fly_split(fault);
+}
+
 TEST(FaultClosedLoop, UnequalLossIsIsolatedToTheFaultedRotor) {
   // Drag lost more than thrust, and the other way round, on each rotor: without the isolation
   // the coupled fit blames the rotor that spins the same way (0.1 and more on rotor 3 for
   // rotor 1 at 0.75 / 0.5) and detects it.
   for (int rotor = 0; rotor < 4; ++rotor) {
     for (const auto& ab : {std::pair<S, S>{S(0.75), S(0.5)}, std::pair<S, S>{S(0.6), S(0.8)}}) {
-      std::array<Vec4<S>, 2> fault{Vec4<S>::Ones(), Vec4<S>::Ones()};
-      fault[0](rotor) = ab.first;
-      fault[1](rotor) = ab.second;
-      const SplitOutcome o = fly_split(fault);
+      const SplitOutcome o = fly_split_on(rotor, ab.first, ab.second);
       std::printf("rotor %d alpha %.2f beta %.2f: thrust error %.4f, drag error %.4f (low confidence %d), max healthy "
                   "%.4f, false detections %d, unequal %d\n",
                   rotor + 1, ab.first, ab.second, o.worst_thrust_error, o.worst_drag_error, o.drag_low_confidence,
@@ -385,10 +390,7 @@ TEST(FaultClosedLoop, UnequalLossIsIsolatedToTheFaultedRotor) {
 TEST(FaultClosedLoop, UnequalLossIsFlownWithTheIsolatedEffectiveness) {
   for (int rotor = 0; rotor < 4; ++rotor) {
     for (const auto& ab : {std::pair<S, S>{S(0.7), S(0.85)}, std::pair<S, S>{S(0.75), S(0.5)}}) {
-      std::array<Vec4<S>, 2> fault{Vec4<S>::Ones(), Vec4<S>::Ones()};
-      fault[0](rotor) = ab.first;
-      fault[1](rotor) = ab.second;
-      const SplitOutcome o = fly_split(fault);
+      const SplitOutcome o = fly_split_on(rotor, ab.first, ab.second);
       std::printf("rotor %d alpha %.2f beta %.2f: law thrust error %.4f, law max healthy %.4f, rms tilt %.3f deg\n",
                   rotor + 1, ab.first, ab.second, o.law_thrust_error, o.law_max_healthy, o.rms_tilt_deg);
       EXPECT_LE(o.law_thrust_error, S(0.03));
@@ -406,10 +408,7 @@ TEST(FaultClosedLoop, UnequalLossIsFlownWithTheIsolatedEffectiveness) {
 TEST(FaultClosedLoop, SmallSplitIsolationDoesNotChatter) {
   for (int rotor = 0; rotor < 4; ++rotor) {
     for (const auto& ab : {std::pair<S, S>{S(0.8), S(0.9)}, std::pair<S, S>{S(0.85), S(0.925)}}) {
-      std::array<Vec4<S>, 2> fault{Vec4<S>::Ones(), Vec4<S>::Ones()};
-      fault[0](rotor) = ab.first;
-      fault[1](rotor) = ab.second;
-      const SplitOutcome o = fly_split(fault);
+      const SplitOutcome o = fly_split_on(rotor, ab.first, ab.second);
       std::printf("rotor %d alpha %.3f beta %.3f: unequal drops %d, unequal at the end %d, thrust error %.4f, drag "
                   "error %.4f (low confidence %d), max healthy %.4f\n",
                   rotor + 1, ab.first, ab.second, o.unequal_drops, o.unequal, o.worst_thrust_error, o.worst_drag_error,
@@ -433,19 +432,27 @@ struct LagOutcome {
   S unequal_share = 0, rms_tilt_deg = 0;
 };
 
+// The composite law of the tuned preset with the altitude hold and these estimator settings.
+sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> composite_altitude_loop(const sim::SimConfig<S>& cfg,
+                                                                    const quadftc::FaultEstimatorParams<S>& est) {
+  const quadftc::VehicleParams<S> v = quadftc::presets::paper_testbed<S>();
+  quadftc::AdaptiveOptions<S> ao;
+  ao.method = quadftc::AdaptationMethod::composite;
+  ao.estimator = est;
+  return sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>>(
+      cfg, quadftc::AdaptiveFtc<S>(v, quadftc::presets::tuned_gains<S>(), quadftc::presets::tuned_adaptation<S>(),
+                                   quadftc::plus_mixer<S>(v), sim::law_options<S>(true), ao));
+}
+
 LagOutcome fly_slow_motor(S noise_gate, unsigned seed) {
   sim::Scenario<S> sc = sim::make_scenario<S>(sim::ScenarioId::exp1, S(3), S(6));
   sim::SimConfig<S> cfg = sim::default_config<S>(sc, seed);
   cfg.altitude_loop = true;
   cfg.mismatch.motor_time_constant_up_s = S(0.05);
   cfg.mismatch.motor_time_constant_down_s = S(0.05);
-  const quadftc::VehicleParams<S> v = quadftc::presets::paper_testbed<S>();
-  quadftc::AdaptiveOptions<S> ao;
-  ao.method = quadftc::AdaptationMethod::composite;
-  ao.estimator.unequal_max_noise_scale = noise_gate;
-  sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop(
-      cfg, quadftc::AdaptiveFtc<S>(v, quadftc::presets::tuned_gains<S>(), quadftc::presets::tuned_adaptation<S>(),
-                                   quadftc::plus_mixer<S>(v), sim::law_options<S>(true), ao));
+  quadftc::FaultEstimatorParams<S> est;
+  est.unequal_max_noise_scale = noise_gate;
+  sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop = composite_altitude_loop(cfg, est);
   LagOutcome o;
   long flagged = 0, after = 0, tilt_n = 0;
   S tilt_sq = 0;
@@ -704,13 +711,9 @@ NoiseOutcome fly_noise(S noise_scale, S adapt_time_s, unsigned seed) {
   sim::SimConfig<S> cfg = sim::default_config<S>(sc, seed);
   cfg.altitude_loop = true;
   cfg.mismatch.imu_noise_scale = noise_scale;
-  const quadftc::VehicleParams<S> v = quadftc::presets::paper_testbed<S>();
-  quadftc::AdaptiveOptions<S> ao;
-  ao.method = quadftc::AdaptationMethod::composite;
-  ao.estimator.noise_adapt_time_s = adapt_time_s;
-  sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop(
-      cfg, quadftc::AdaptiveFtc<S>(v, quadftc::presets::tuned_gains<S>(), quadftc::presets::tuned_adaptation<S>(),
-                                   quadftc::plus_mixer<S>(v), sim::law_options<S>(true), ao));
+  quadftc::FaultEstimatorParams<S> est;
+  est.noise_adapt_time_s = adapt_time_s;
+  sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop = composite_altitude_loop(cfg, est);
   NoiseOutcome o;
   const long n = loop.step_count();
   for (long k = 0; k < n; ++k) {
