@@ -241,7 +241,8 @@ class AdaptiveFtc {
   /// The method in use: gradient or composite (automatic resolved, AdaptationMethod).
   [[nodiscard]] AdaptationMethod method() const noexcept { return method_; }
   /// Composite with a coupled estimator that has data (observe() called): one fault per rotor,
-  /// theta_kappa_hat = theta_rho_hat. Without data the composite law is the paper's.
+  /// theta_kappa_hat = theta_rho_hat, except while the report isolates an unequal loss (adapt()
+  /// then sets both from the report). Without data the composite law is the paper's.
   [[nodiscard]] bool coupled() const noexcept {
     if constexpr (kEstimator) {
       return composite() && !estimator_.independent() && estimator_.started();
@@ -298,6 +299,9 @@ class AdaptiveFtc {
   /// when one sits on theta_max (not on the healthy lower bound, where estimates rest in
   /// normal flight), bad_dt when dt was rejected (nothing updated).
   /// In attitude mode z1 = 0, so the thrust row does not drive theta_rho_hat.
+  /// Composite, while the estimator's report flags unequal_loss: no gradient step; the
+  /// estimates are the report's theta and theta_drag clamped into Theta (docs/theory.md §11.15),
+  /// and the status is estimate_on_bound when one sits on theta_max, else ok.
   /// @note Eqs. (29)-(34); docs/design.md §6, §7.2.
   /// @tparam AllocationT any type with `omega_sq` (Vec4), `saturated` (bit s: rotor s) and
   ///         `status` (Status), i.e. quadftc::Allocation (allocation.hpp).
