@@ -426,8 +426,10 @@ TEST(FaultClosedLoop, SmallSplitIsolationDoesNotChatter) {
 // its 12.5 / 25 ms) with rotor 1 at alpha = beta = 0.8. The fit's thrust parts dip below
 // -unequal_threshold after command changes, so the gate opens although the loss is equal.
 // The roll and pitch rows' innovations are then far above their noise, and the isolation is
-// refused. Measured from onset + 0.5 s: the share of steps the report isolates an unequal
-// loss, with the noise gate and without it (unequal_max_noise_scale = noise_max_scale).
+// refused. It stays refused when the flight calms and the learnt noise decays below the gate
+// (§11.18): without that, the isolation stood on 44 % / 24 % of these steps. Flown for the
+// campaign's 10 s and measured from onset + 0.5 s: the share of steps the report isolates an
+// unequal loss, with the noise gate and without it (unequal_max_noise_scale = noise_max_scale).
 struct LagOutcome {
   S unequal_share = 0, rms_tilt_deg = 0;
 };
@@ -445,7 +447,7 @@ sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> composite_altitude_loop(const sim::S
 }
 
 LagOutcome fly_slow_motor(S noise_gate, unsigned seed) {
-  sim::Scenario<S> sc = sim::make_scenario<S>(sim::ScenarioId::exp1, S(3), S(6));
+  sim::Scenario<S> sc = sim::make_scenario<S>(sim::ScenarioId::exp1, S(3), S(10));
   sim::SimConfig<S> cfg = sim::default_config<S>(sc, seed);
   cfg.altitude_loop = true;
   cfg.mismatch.motor_time_constant_up_s = S(0.05);
@@ -483,6 +485,51 @@ TEST(FaultClosedLoop, SlowMotorIsNotReadAsUnequalLoss) {
     EXPECT_LE(with.unequal_share, S(0.02));
     EXPECT_LT(with.rms_tilt_deg, without.rms_tilt_deg);
   }
+}
+
+// docs/theory.md §11.18: a real unequal loss closes the noise gate too, for the first tenth of
+// a second, while the jump's innovations pass through the learnt noise. That closure must not
+// refuse the isolation for the rest of the fault. Motor fault with ESC telemetry on rotor 2,
+// alpha = 0.5, beta = 0.75 (a campaign run): the gate closes after the onset, and from onset
+// + 0.5 s the report isolates on every step and the law's healthy rotors stay within 0.03.
+// With the first closure latched the isolation never stood again, and the law's largest
+// healthy estimate was 0.11.
+TEST(FaultClosedLoop, FaultTransientDoesNotKeepTheNoiseGateClosed) {
+  sim::Scenario<S> sc{};
+  sc.name = "motor-split";
+  sc.duration_s = S(10);
+  sc.fault_time_s = S(3);
+  sc.faults.rotor[1] = sim::step_fault<S>(S(3), S(0.5), S(0.75));
+  sim::SimConfig<S> cfg = sim::default_config<S>(sc, 1u);
+  cfg.altitude_loop = true;
+  cfg.fault_site = sim::FaultSite::motor;
+  cfg.esc_telemetry = true;
+  sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop = composite_altitude_loop(cfg, {});
+  const quadftc::FaultEstimator<S>& est = loop.controller().estimator();
+  const S gate = est.params().unequal_max_noise_scale * est.params().torque_noise_std * est.params().torque_noise_std;
+  bool closed = false;
+  long isolated = 0, after = 0;
+  S law_max_healthy = 0;
+  const long n = loop.step_count();
+  for (long k = 0; k < n; ++k) {
+    const sim::StepRecord<S> r = loop.step();
+    if (r.t_s < S(3)) continue;
+    if (r.t_s < S(3.5)) {
+      closed = closed || est.noise_variance()(1) > gate || est.noise_variance()(2) > gate;
+      continue;
+    }
+    ++after;
+    if (loop.controller().fault_report().unequal_loss) ++isolated;
+    for (int s : {0, 2, 3}) {
+      law_max_healthy =
+          std::max({law_max_healthy, loop.controller().theta_rho_hat()(s), loop.controller().theta_kappa_hat()(s)});
+    }
+  }
+  std::printf("gate closed after onset %d, isolated on %ld of %ld steps, law's largest healthy estimate %.4f\n",
+              closed, isolated, after, law_max_healthy);
+  EXPECT_TRUE(closed);
+  EXPECT_EQ(isolated, after);
+  EXPECT_LE(law_max_healthy, S(0.03));
 }
 
 // docs/theory.md §11.6: rotor 1 at 80 % speed (alpha = beta = 0.64, the speed-loss scenario)

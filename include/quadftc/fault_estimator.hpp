@@ -143,7 +143,8 @@ struct FaultEstimatorParams {
   /// The isolation stands only while the roll and pitch rows' learnt measurement variance
   /// (§11.8) is at most this multiple of nominal: those rows carry it, and innovations far
   /// above their noise there mean the model is wrong, not the faults (a motor slower than
-  /// modelled; docs/theory.md §11.17).
+  /// modelled; docs/theory.md §11.17). Above it for longer than noise_adapt_time_s, the
+  /// isolation is refused until the unequal sign clears (§11.18).
   Scalar unequal_max_noise_scale = Scalar(5);
   /// Measurement noise of each row learnt from its innovations (docs/theory.md §11.8):
   /// time constant of the average [s] (0: the noise stds above, fixed) and the largest
@@ -564,6 +565,8 @@ class FaultEstimator {
     below_s_.setZero();
     unequal_ = false;
     isolated_ = false;
+    noisy_ = false;
+    closed_since_s_ = Scalar(-1);
     report_due_ = false;
     noise_floor_(0) = params_.thrust_noise_std * params_.thrust_noise_std;
     noise_floor_.template tail<3>().setConstant(params_.torque_noise_std * params_.torque_noise_std);
@@ -1106,7 +1109,11 @@ class FaultEstimator {
       unequal_ = false;
     }
     report_.unequal_loss = unequal_ && isolate();
-    if (!unequal_) isolated_ = false;
+    if (!unequal_) {
+      isolated_ = false;
+      noisy_ = false;
+      closed_since_s_ = Scalar(-1);
+    }
   }
 
   // Unequal loss (docs/theory.md §11.7): the thrust part is the smallest theta >= 0 that
@@ -1118,9 +1125,18 @@ class FaultEstimator {
     const bool stood = isolated_;
     isolated_ = false;
     // The roll and pitch rows, which the isolation reads, must be as quiet as their noise
-    // (docs/theory.md §11.17).
+    // (docs/theory.md §11.17). A gate closed for longer than the noise's own adaptation time
+    // is a model error, not a fault's transient: the isolation then stays refused for the
+    // rest of this unequal-sign episode, however calm the flight becomes (§11.18).
     const Scalar noise_gate = params_.unequal_max_noise_scale;
-    if (!(noise_var_(1) <= noise_gate * noise_floor_(1) && noise_var_(2) <= noise_gate * noise_floor_(2))) return false;
+    const bool quiet = noise_var_(1) <= noise_gate * noise_floor_(1) && noise_var_(2) <= noise_gate * noise_floor_(2);
+    if (quiet) {
+      closed_since_s_ = Scalar(-1);
+    } else if (closed_since_s_ < Scalar(0)) {
+      closed_since_s_ = report_.time_s;
+    }
+    noisy_ = noisy_ || (!quiet && report_.time_s - closed_since_s_ > params_.noise_adapt_time_s);
+    if (noisy_ || !quiet) return false;
     const Vec wf = filtered_omega_sq();
     Vec n0, n1;
     for (int s = 0; s < 4; ++s) {
@@ -1274,6 +1290,7 @@ class FaultEstimator {
   Vec command_prev_;
   Vec above_s_;
   Vec below_s_;
+  Scalar closed_since_s_ = Scalar(-1);  // report time the noise gate closed; < 0: open
   Vec noise_var_ = Vec::Ones();    // measurement noise variance of each row (§11.8)
   Vec noise_floor_ = Vec::Ones();  // the configured (nominal) variances
   Vec null_thrust_ = Vec::Zero();
@@ -1292,6 +1309,7 @@ class FaultEstimator {
   bool filters_ready_ = false;
   bool unequal_ = false;
   bool isolated_ = false;  // the last isolate() stood (its Occam hysteresis)
+  bool noisy_ = false;     // the noise gate stood closed too long in this unequal-sign episode
   bool report_due_ = false;  // correction_interval > 1: the last step corrected, the report follows
   Scalar ad11_{}, ad12_{}, ad21_{}, ad22_{}, bd1_{}, bd2_{};
   Scalar gain_up_ = Scalar(1);
