@@ -783,9 +783,11 @@ TEST(FaultClosedLoop, LearntMeasurementNoiseKeepsHealthyEstimatesSmall) {
                 " nominal %.3g; detections %d / %d\n",
                 seed, learnt.max_estimate, fixed.max_estimate, learnt.yaw_variance, quiet.yaw_variance, nominal,
                 learnt.detections, fixed.detections);
-    // Fixed noise stds are the reference: the learnt ones must do clearly better.
+    // Fixed noise stds are the reference: the learnt ones must do clearly better. The campaign's
+    // limit for a healthy rotor is 0.03; before the jump test waited for the learnt noise
+    // (docs/theory.md §11.19), seed 2 reached 0.049 in the 0.3 s after the start-up window.
     EXPECT_LT(learnt.max_estimate, S(0.75) * fixed.max_estimate);
-    EXPECT_LE(learnt.max_estimate, S(0.05));
+    EXPECT_LE(learnt.max_estimate, S(0.03));
     EXPECT_EQ(learnt.detections, 0);
     // 9x the sensor noise variance must show in the learnt variance (well above the 1x run's),
     // which never goes below nominal. No upper bound: in closed loop the noise also moves the

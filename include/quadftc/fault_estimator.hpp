@@ -110,7 +110,9 @@ struct FaultEstimatorParams {
   Scalar fault_walk_std = Scalar(0.02);         ///< random walk of each theta [1/sqrt(s)]
   Scalar fault_jump_std = Scalar(0.1);          ///< std added to each theta on an innovation jump
   Scalar jump_threshold = Scalar(25);           ///< normalised innovation squared (4 rows) of a jump
-  Scalar startup_s = Scalar(0.5);               ///< after take-off / reset: nuisances only
+  /// After take-off / reset: nuisances only. Jumps from startup_s + noise_adapt_time_s, once
+  /// the rows' noise has been learnt (docs/theory.md §11.19).
+  Scalar startup_s = Scalar(0.5);
   Scalar scale_prior_std = Scalar(0.3);         ///< prior std of c around 1
   Scalar scale_walk_std = Scalar(0.001);        ///< random walk of c [1/sqrt(s)]
   Scalar bias_prior_std = Scalar(0.2);          ///< prior std of each normalised bias
@@ -900,8 +902,6 @@ class FaultEstimator {
     const Scalar nis = e_check[0] * e_check[0] / s0 + e_check[1] * e_check[1] / s1 + e_check[2] * e_check[2] / s2 +
                        e_check[3] * e_check[3] / s3;
     last_nis_ = nis;
-    // Start-up: what the model gets wrong from take-off is the nuisances' (no jumps, no walk).
-    const bool settled = report_.time_s >= params_.startup_s;
     // Measurement noise from the innovations (docs/theory.md §11.8): the average of
     // e_k^2 - H_k P H_k^T over the samples that are not jumps, kept in [nominal, max_scale nominal].
     if (nis <= params_.jump_threshold && params_.noise_adapt_time_s > Scalar(0)) {
@@ -915,7 +915,11 @@ class FaultEstimator {
         noise_var_(k) = v > floor ? (v < top * floor ? v : top * floor) : floor;
       }
     }
-    if (settled && nis > params_.jump_threshold) {
+    // Start-up: what the model gets wrong from take-off is the nuisances' (no jumps, no walk).
+    // The jump test reads the innovations against the rows' noise, so it also waits until the
+    // noise has been learnt for one averaging time after that window (docs/theory.md §11.19).
+    const bool jumps_on = report_.time_s >= params_.startup_s + params_.noise_adapt_time_s;
+    if (jumps_on && nis > params_.jump_threshold) {
       // P + J (J: the jump on the fault variances), so g[k] += J H_k.
       const Scalar jump = params_.fault_jump_std * params_.fault_jump_std;
       for (int s = 0; s < 4; ++s) {
