@@ -9,6 +9,7 @@ endif()
 find_package(benchmark REQUIRED)
 
 add_executable(quadftc_bench_host bench_kernels.cpp)
+target_include_directories(quadftc_bench_host PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../m7)  # bench_settings.hpp
 target_link_libraries(quadftc_bench_host PRIVATE quadftc::quadftc benchmark::benchmark)
 quadftc_strict_warnings(quadftc_bench_host)
 

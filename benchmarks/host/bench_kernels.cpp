@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstdint>
 
+#include "bench_settings.hpp"
 #include "quadftc/allocation.hpp"
 #include "quadftc/adaptive_ftc.hpp"
 #include "quadftc/attitude_loop.hpp"
@@ -252,14 +253,18 @@ void BM_adaptation(benchmark::State& state) {
 }
 
 // The full 1 kHz step, AttitudeLoop::step: gyro-clip check -> Madgwick IMU -> adaptive law
-// -> saturating allocation -> adaptation -> rotor output.
+// (composite, with the fault estimator) -> saturating allocation -> adaptation -> rotor
+// output; the estimator's settings of the M7 kernel full_step (bench_settings.hpp).
 template <typename S>
 void BM_full_step(benchmark::State& state) {
   const Samples<S>& in = samples<S>();
   const quadftc::VehicleParams<S> v = quadftc::presets::paper_testbed<S>();
+  quadftc::AdaptiveOptions<S> options{};
+  options.method = quadftc::AdaptationMethod::composite;
+  options.estimator = quadftc_bench::bench_estimator_params<S>();
   quadftc::AttitudeLoop<S, quadftc::AdaptiveFtc<S>> loop(
       quadftc::AdaptiveFtc<S>(v, quadftc::presets::tuned_gains<S>(), quadftc::presets::tuned_adaptation<S>(),
-                              quadftc::plus_mixer<S>(v)),
+                              quadftc::plus_mixer<S>(v), {}, options),
       quadftc::allocator_params<S>(v), quadftc::RotorOutput<S>(quadftc::presets::paper_pwm<S>(), v), {},
       S(2000) * quadftc::Constants<S>::deg_to_rad());  // MPU-9250 FS_SEL = 3, as the firmware
   const quadftc::Setpoint<S> level{Quat<S>::Identity(), S(0)};

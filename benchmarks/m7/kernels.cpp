@@ -3,6 +3,7 @@
 
 #include <cstdint>
 
+#include "bench_settings.hpp"
 #include "kernel_registry.hpp"
 #include "quadftc/adaptive_ftc.hpp"
 #include "quadftc/allocation.hpp"
@@ -72,15 +73,10 @@ quadftc::PaperAdaptiveFtc<float> adaptive(vehicle, quadftc::presets::tuned_gains
 const quadftc::Allocator<float> allocator(quadftc::allocator_params<float>(vehicle));
 const quadftc::MixerInverse<float> mixer_inverse(mixer);
 
-// The estimator's settings in every kernel below: the defaults with the isolation's noise
-// gate off (docs/theory.md §11.17). The samples are random readings with no dynamics behind
-// them, so their roll and pitch innovations are far above the rows' noise, and with the gate
-// on the unequal-loss isolation would never run on them. Off, it runs where the fit's states
-// say so, and the worst call keeps the path a real unequal loss takes.
+// The estimator's settings in every kernel below (bench_settings.hpp: the isolation's noise
+// gate off).
 quadftc::FaultEstimatorParams<float> bench_estimator_params() noexcept {
-  quadftc::FaultEstimatorParams<float> p{};
-  p.unequal_max_noise_scale = p.noise_max_scale;
-  return p;
+  return quadftc_bench::bench_estimator_params<float>();
 }
 // What one 1 kHz step of the default loop runs (composite adaptation with the fault
 // estimator), and all the state it keeps between steps.
