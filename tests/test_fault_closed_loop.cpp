@@ -487,13 +487,13 @@ TEST(FaultClosedLoop, SlowMotorIsNotReadAsUnequalLoss) {
   }
 }
 
-// docs/theory.md §11.18: a real unequal loss closes the noise gate too, for the first tenth of
-// a second, while the jump's innovations pass through the learnt noise. That closure must not
-// refuse the isolation for the rest of the fault. Motor fault with ESC telemetry on rotor 2,
-// alpha = 0.5, beta = 0.75 (a campaign run): the gate closes after the onset, and from onset
-// + 0.5 s the report isolates on every step and the law's healthy rotors stay within 0.03.
-// With the first closure latched the isolation never stood again, and the law's largest
-// healthy estimate was 0.11.
+// docs/theory.md §11.18: a real unequal loss closes the noise gate too, for about a tenth of a
+// second, while the fit converges after the jump and its innovations raise the learnt noise.
+// That closure must not refuse the isolation for the rest of the fault. Motor fault with ESC
+// telemetry on rotor 2, alpha = 0.5, beta = 0.75 (a campaign run): the gate closes after the
+// onset, and from onset + 0.5 s the report isolates on every step and the law's healthy
+// rotors stay within 0.03. With the first closure latched the isolation never stood again,
+// and the law's largest healthy estimate was 0.11.
 TEST(FaultClosedLoop, FaultTransientDoesNotKeepTheNoiseGateClosed) {
   sim::Scenario<S> sc{};
   sc.name = "motor-split";
