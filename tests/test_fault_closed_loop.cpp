@@ -361,6 +361,24 @@ SplitOutcome fly_split_on(int rotor, S alpha, S beta) {
   return fly_split(fault);
 }
 
+// docs/theory.md §11.20: a loss mostly of drag (alpha = 0.92, beta = 0.8: thrust part 0.08,
+// below detect_threshold, drag part 0.2) is a fault the report must flag. Detection reads the
+// larger of the two parts; on the thrust part alone this rotor was never detected.
+TEST(FaultClosedLoop, DragLossIsDetected) {
+  for (int rotor = 0; rotor < 4; ++rotor) {
+    const SplitOutcome o = fly_split_on(rotor, S(0.92), S(0.8));
+    std::printf("rotor %d alpha 0.92 beta 0.80: detected %.3f s after onset, thrust error %.4f, drag error %.4f (low "
+                "confidence %d), max healthy %.4f, false detections %d\n",
+                rotor + 1, o.detect_s, o.worst_thrust_error, o.worst_drag_error, o.drag_low_confidence, o.max_healthy,
+                o.false_detections);
+    EXPECT_LE(o.detect_s, S(0.1));
+    EXPECT_EQ(o.false_detections, 0);
+    EXPECT_LE(o.worst_thrust_error, S(0.03));
+    EXPECT_TRUE(o.worst_drag_error <= S(0.05) || o.drag_low_confidence);
+    EXPECT_LE(o.max_healthy, S(0.03));
+  }
+}
+
 TEST(FaultClosedLoop, UnequalLossIsIsolatedToTheFaultedRotor) {
   // Drag lost more than thrust, and the other way round, on each rotor: without the isolation
   // the coupled fit blames the rotor that spins the same way (0.1 and more on rotor 3 for
@@ -487,13 +505,16 @@ TEST(FaultClosedLoop, SlowMotorIsNotReadAsUnequalLoss) {
   }
 }
 
-// docs/theory.md §11.18: a real unequal loss closes the noise gate too, for about a tenth of a
-// second, while the fit converges after the jump and its innovations raise the learnt noise.
-// That closure must not refuse the isolation for the rest of the fault. Motor fault with ESC
-// telemetry on rotor 2, alpha = 0.5, beta = 0.75 (a campaign run): the gate closes after the
-// onset, and from onset + 0.5 s the report isolates on every step and the law's healthy
-// rotors stay within 0.03. With the first closure latched the isolation never stood again,
-// and the law's largest healthy estimate was 0.11.
+// docs/theory.md §11.18: a transient closes the noise gate too (before §11.20 the fault's own:
+// for about a tenth of a second after the jump, while the fit converged). A closure shorter
+// than noise_adapt_time_s must not refuse the isolation for the rest of the fault. Motor
+// fault with ESC telemetry on rotor 2, alpha = 0.5, beta = 0.75 (a campaign run). The fault's
+// transient no longer closes the gate (§11.20: the fit converges within the filter's
+// settling), so a 0.2 s burst of roll-rate vibration (0.1 rad/s at 10 Hz, from onset + 0.2 s)
+// closes it here (for 0.12 s). The closure is shorter than noise_adapt_time_s, and from onset + 1 s the
+// report isolates on every step and the law's healthy rotors stay within 0.03. With the first
+// closure latched the isolation never stood again (the law's largest healthy estimate was
+// 0.11 with the fault's own closure).
 TEST(FaultClosedLoop, FaultTransientDoesNotKeepTheNoiseGateClosed) {
   sim::Scenario<S> sc{};
   sc.name = "motor-split";
@@ -507,17 +528,21 @@ TEST(FaultClosedLoop, FaultTransientDoesNotKeepTheNoiseGateClosed) {
   sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop = composite_altitude_loop(cfg, {});
   const quadftc::FaultEstimator<S>& est = loop.controller().estimator();
   const S gate = est.params().unequal_max_noise_scale * est.params().torque_noise_std * est.params().torque_noise_std;
-  bool closed = false;
+  const auto burst = [](quadftc::sim::ImuMeasurement<S>& m, S t) noexcept {
+    if (t >= S(3.2) && t < S(3.4)) m.gyro_rad_s.x() += S(0.1) * std::sin(S(2) * S(3.141592653589793) * S(10) * t);
+  };
+  S closed_from = S(-1), closed_until = S(-1);
   long isolated = 0, after = 0;
   S law_max_healthy = 0;
   const long n = loop.step_count();
   for (long k = 0; k < n; ++k) {
-    const sim::StepRecord<S> r = loop.step();
+    const sim::StepRecord<S> r = loop.step(burst, sim::NoCommandHook{});
     if (r.t_s < S(3)) continue;
-    if (r.t_s < S(3.5)) {
-      closed = closed || est.noise_variance()(1) > gate || est.noise_variance()(2) > gate;
-      continue;
+    if (est.noise_variance()(1) > gate || est.noise_variance()(2) > gate) {
+      if (closed_from < S(0)) closed_from = r.t_s;
+      closed_until = r.t_s;
     }
+    if (r.t_s < S(4)) continue;
     ++after;
     if (loop.controller().fault_report().unequal_loss) ++isolated;
     for (int s : {0, 2, 3}) {
@@ -525,9 +550,13 @@ TEST(FaultClosedLoop, FaultTransientDoesNotKeepTheNoiseGateClosed) {
           std::max({law_max_healthy, loop.controller().theta_rho_hat()(s), loop.controller().theta_kappa_hat()(s)});
     }
   }
-  std::printf("gate closed after onset %d, isolated on %ld of %ld steps, law's largest healthy estimate %.4f\n",
-              closed, isolated, after, law_max_healthy);
-  EXPECT_TRUE(closed);
+  std::printf("gate closed %.3f-%.3f s, isolated on %ld of %ld steps from onset + 1 s, law's largest healthy "
+              "estimate %.4f\n",
+              static_cast<double>(closed_from), static_cast<double>(closed_until), isolated, after,
+              static_cast<double>(law_max_healthy));
+  ASSERT_GE(closed_from, S(3));
+  EXPECT_LT(closed_until - closed_from, est.params().noise_adapt_time_s);
+  EXPECT_LT(closed_until, S(4));
   EXPECT_EQ(isolated, after);
   EXPECT_LE(law_max_healthy, S(0.03));
 }
@@ -818,43 +847,76 @@ TEST(FaultClosedLoop, AMinuteOfHoverLeavesTheCommonModeAndAFaultAfterItIsFound) 
 
 }  // namespace
 
+namespace {
+struct IntermittentOutcome {
+  int switches = 0;
+  S worst_on = 0, worst_off = 0, healthy = 0;
+  bool finite = false;
+};
+// Rotor `rotor` (0-3) at alpha = beta = a, 0.5 s on / 0.5 s off from 3 s, altitude hold, the
+// composite law: the report's error on that rotor 0.5 s after every switch (the last step of
+// each phase), split by phase, and the largest estimate on a healthy rotor.
+IntermittentOutcome fly_intermittent(int rotor, S a, unsigned seed, S duration_s) {
+  sim::Scenario<S> sc{};
+  sc.name = "intermittent";
+  sc.duration_s = duration_s;
+  const auto u = static_cast<std::size_t>(rotor);
+  sc.faults.rotor[u] = sim::intermittent_fault<S>(S(3), S(0.5), S(0.5), a, a);
+  sc.fault_time_s = S(3);
+  sim::SimConfig<S> cfg = sim::default_config<S>(sc, seed);
+  cfg.altitude_loop = true;
+  sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop(
+      cfg, sim::make_adaptive<S>(false, true, quadftc::AdaptationMethod::composite));
+  IntermittentOutcome o;
+  const long n = loop.step_count();
+  for (long k = 0; k < n; ++k) {
+    const sim::StepRecord<S> r = loop.step();
+    const auto& f = loop.controller().fault_report();
+    for (int s = 0; s < 4; ++s) {
+      if (s != rotor) o.healthy = std::max(o.healthy, f.theta(s));
+    }
+    const long ms = k + 1;
+    if (ms > 3000 && ms % 500 == 499) {
+      ++o.switches;
+      const S e = std::abs(f.theta(rotor) - (S(1) - r.alpha(rotor)));
+      S& worst = r.alpha(rotor) < S(1) ? o.worst_on : o.worst_off;
+      worst = std::max(worst, e);
+    }
+  }
+  o.finite = !loop.ever_non_finite();
+  std::printf("intermittent rotor %d at %.2f, seed %u: %d switches; 0.5 s after each, error %.4f (faulted) / %.4f "
+              "(healed); healthy <= %.4f\n",
+              rotor + 1, static_cast<double>(a), seed, o.switches, static_cast<double>(o.worst_on),
+              static_cast<double>(o.worst_off), static_cast<double>(o.healthy));
+  return o;
+}
+}  // namespace
+
 // docs/theory.md §11.14: an intermittent fault (rotor 1 at alpha = beta = 0.8, 0.5 s on /
 // 0.5 s off from 3 s, altitude hold) is followed both ways: 0.5 s after every switch the
 // report's estimate of rotor 1 is within 0.03 of the truth, and the healthy rotors stay
 // <= 0.03. With the mean-zero anchor of §11.12 each switch pushed every estimate up along the
 // c-theta ridge: 0.5 s after a heal the estimate was up to 0.053.
 TEST(FaultClosedLoop, IntermittentFaultIsFollowedBothWays) {
-  sim::Scenario<S> sc{};
-  sc.name = "intermittent";
-  sc.duration_s = S(9);
-  sc.faults.rotor[0] = sim::intermittent_fault<S>(S(3), S(0.5), S(0.5), S(0.8), S(0.8));
-  sc.fault_time_s = S(3);
-  sim::SimConfig<S> cfg = sim::default_config<S>(sc, 1u);
-  cfg.altitude_loop = true;
-  sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop(
-      cfg, sim::make_adaptive<S>(false, true, quadftc::AdaptationMethod::composite));
-  S worst_on = 0, worst_off = 0, healthy = 0;
-  int switches = 0;
-  const long n = loop.step_count();
-  for (long k = 0; k < n; ++k) {
-    const sim::StepRecord<S> r = loop.step();
-    const auto& f = loop.controller().fault_report();
-    for (int s = 1; s < 4; ++s) healthy = std::max(healthy, f.theta(s));
-    // The last step of each 0.5 s phase: 0.5 s after its switch.
-    const long ms = k + 1;
-    if (ms > 3000 && ms % 500 == 499) {
-      ++switches;
-      const S e = std::abs(f.theta(0) - (S(1) - r.alpha(0)));
-      S& worst = r.alpha(0) < S(1) ? worst_on : worst_off;
-      worst = std::max(worst, e);
-    }
-  }
-  std::printf("intermittent rotor 1 at 0.8: %d switches; 0.5 s after each, error %.4f (faulted) / %.4f (healed);"
-              " healthy <= %.4f\n",
-              switches, worst_on, worst_off, healthy);
-  EXPECT_FALSE(loop.ever_non_finite());
-  EXPECT_EQ(switches, 12);
-  EXPECT_LE(worst_on, S(0.03));
-  EXPECT_LE(worst_off, S(0.03));
-  EXPECT_LE(healthy, S(0.03));
+  const IntermittentOutcome o = fly_intermittent(0, S(0.8), 1u, S(9));
+  EXPECT_TRUE(o.finite);
+  EXPECT_EQ(o.switches, 12);
+  EXPECT_LE(o.worst_on, S(0.03));
+  EXPECT_LE(o.worst_off, S(0.03));
+  EXPECT_LE(o.healthy, S(0.03));
+}
+
+// docs/theory.md §11.20: a 10 % intermittent loss of rotor 3 (seed 1, 10 s). No single
+// sample's innovation reaches jump_threshold at these switches, and each switch used to move
+// c and the torque bias a little further along the direction a steady hover cannot tell from
+// rotor 3's fault: the estimate at the end of each healthy phase rose by about 0.011 a cycle,
+// and 0.5 s after a switch the error reached 0.050 in both phases. The sustained-jump test
+// and the nuisance hold keep both phases within 0.03 at every switch (0.005 measured).
+TEST(FaultClosedLoop, SmallIntermittentFaultDoesNotRatchetTheNuisances) {
+  const IntermittentOutcome o = fly_intermittent(2, S(0.9), 1u, S(10));
+  EXPECT_TRUE(o.finite);
+  EXPECT_EQ(o.switches, 14);
+  EXPECT_LE(o.worst_on, S(0.03));
+  EXPECT_LE(o.worst_off, S(0.03));
+  EXPECT_LE(o.healthy, S(0.03));
 }

@@ -8,6 +8,8 @@
 
 #include "quadftc/fault_estimator.hpp"
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 #include <complex>
@@ -453,6 +455,93 @@ TYPED_TEST(FaultEstimatorTest, TelemetryFlagsCompleteLoss) {
 // FaultReport::time_s (and detect_time_s with it) over a long flight: a plain float sum of
 // 4 ms steps is 0.052 s off after 180 s (0.31 s at 1 ms); the estimator's compensated sum
 // stays within float's resolution at 180 s.
+// Sustained jumps and the nuisance hold (docs/theory.md §11.20). The single-sample jump test
+// is switched off (jump_threshold 1e6), so only the CUSUM of the NIS above jump_drift can
+// raise the faults' variance: a 10 % loss of rotor 1 must do so within 50 ms of onset, and
+// never before it; with jump_evidence also out of reach there is no jump at all. A jump shows
+// as a step down of a healthy rotor's confidence (0.929 -> 0.895 here, where it otherwise
+// changes by less than 0.001 a step: the open-loop excitation re-informs it at once).
+// From the jump, c and b (parameters 4-7) stay exactly as they were for the synchronised
+// filter's settling time, 4 / (zeta wn) = 60.0 ms at the defaults, and move again after it,
+// while the faulted rotor's estimate moves during the hold.
+TYPED_TEST(FaultEstimatorTest, SustainedInnovationsJumpAndHoldTheNuisances) {
+  using S = TypeParam;
+  const S onset = S(3);
+  const S settle = S(4) / (S(0.7071067811865476) * S(2) * quadftc::Constants<S>::pi() * S(15));
+  for (const bool cusum : {true, false}) {
+    FaultEstimatorParams<S> p = this->no_lag();
+    p.jump_threshold = S(1e6);
+    if (!cusum) p.jump_evidence = S(1e6);
+    FaultEstimator<S> est(this->vehicle, this->M, p);
+    ASSERT_EQ(est.status(), Status::ok);
+    Vec4<S> eta = Vec4<S>::Ones();
+    eta(0) = S(0.9);
+    typename TestFixture::Flight f{this->vehicle.mass_kg, eta, Vec3<S>(S(0.003), S(0.002), S(0.001)), onset, S(0.02)};
+    S jump_t = S(-1), theta_at_jump = S(0);
+    Vec4<S> nuisance_at_jump = Vec4<S>::Zero();
+    S prev_conf = S(0);
+    S held_for = S(0), moved_after = S(0), theta_moved = S(0);
+    bool early_jump = false;
+    // During the hold P is a Schmidt filter's: positive semi-definite, and the block of c and b
+    // changes by their random walk alone (diagonal + walk^2 dt, off-diagonal unchanged).
+    typename FaultEstimator<S>::ParamMat prev_cov = est.covariance();
+    S worst_eigen = S(1), worst_block = S(0);
+    const S dt = S(1e-3);
+    const S walk[4] = {p.scale_walk_std * p.scale_walk_std * dt, p.bias_walk_std * p.bias_walk_std * dt,
+                       p.bias_walk_std * p.bias_walk_std * dt, p.bias_walk_std * p.bias_walk_std * dt};
+    this->fly(est, f, S(3.4), [&](S t, const auto&, const Vec4<S>&, const Vec4<S>&) {
+      const auto& r = est.report();
+      const S conf = r.confidence(2);
+      const Vec4<S> nuisance = est.parameters().template segment<4>(4);
+      const auto& cov = est.covariance();
+      if (jump_t >= S(0) && r.time_s - jump_t < settle - S(1e-4)) {
+        const Eigen::Matrix<S, 8, 8> p8 = cov.template topLeftCorner<8, 8>();
+        const S scale = p8.diagonal().maxCoeff();
+        worst_eigen = std::min(worst_eigen, Eigen::SelfAdjointEigenSolver<Eigen::Matrix<S, 8, 8>>(p8).eigenvalues()(0) / scale);
+        for (int i = 0; i < 4; ++i) {
+          for (int j = 0; j < 4; ++j) {
+            const S expected = prev_cov(4 + i, 4 + j) + (i == j ? walk[i] : S(0));
+            worst_block = std::max(worst_block, std::abs(cov(4 + i, 4 + j) - expected));
+          }
+        }
+      }
+      prev_cov = cov;
+      if (jump_t < S(0) && t > S(1.1) && conf < prev_conf - S(0.02)) {
+        if (t < onset) early_jump = true;
+        jump_t = r.time_s;
+        theta_at_jump = est.parameters()(0);
+        nuisance_at_jump = nuisance;
+      } else if (jump_t >= S(0)) {
+        const S since = r.time_s - jump_t;
+        const bool same = nuisance == nuisance_at_jump;
+        if (since < settle - S(1e-4) && same) held_for = since;
+        if (since < settle - S(1e-4)) theta_moved = std::max(theta_moved, std::abs(est.parameters()(0) - theta_at_jump));
+        if (since > settle + S(1e-4) && !same && moved_after == S(0)) moved_after = since;
+      }
+      prev_conf = conf;
+    });
+    std::printf("cusum %s: jump %.3f s after onset; c, b held for %.4f s (settling %.4f s), moving again %.4f s "
+                "after the jump; rotor 1 moved %.4f during the hold; P's smallest eigenvalue / largest variance "
+                "%.2e, block of c and b off its walk by %.2e\n",
+                cusum ? "on" : "off", static_cast<double>(jump_t - onset), static_cast<double>(held_for),
+                static_cast<double>(settle), static_cast<double>(moved_after), static_cast<double>(theta_moved),
+                static_cast<double>(worst_eigen), static_cast<double>(worst_block));
+    EXPECT_FALSE(early_jump);
+    if (!cusum) {
+      EXPECT_LT(jump_t, S(0));
+      continue;
+    }
+    ASSERT_GE(jump_t, onset);
+    EXPECT_LE(jump_t - onset, S(0.05));
+    EXPECT_GE(held_for, settle - S(0.002));
+    EXPECT_GT(moved_after, S(0));
+    EXPECT_LE(moved_after, settle + S(0.01));
+    EXPECT_GE(theta_moved, S(0.02));
+    EXPECT_GE(worst_eigen, -S(10) * std::numeric_limits<S>::epsilon());
+    EXPECT_EQ(worst_block, S(0));
+  }
+}
+
 TYPED_TEST(FaultEstimatorTest, ClockKeepsTimeOverLongFlights) {
   using S = TypeParam;
   FaultEstimator<S> est(this->vehicle, this->M, FaultEstimatorParams<S>{});
@@ -575,6 +664,10 @@ TYPED_TEST(FaultEstimatorTest, EveryInvalidFieldIsNamedAndRefused) {
       {F::fault_walk_std, "fault_walk_std", [](P& p) { p.fault_walk_std = S(-1); }},
       {F::fault_jump_std, "fault_jump_std", [](P& p) { p.fault_jump_std = std::numeric_limits<S>::quiet_NaN(); }},
       {F::jump_threshold, "jump_threshold", [](P& p) { p.jump_threshold = S(0); }},
+      {F::jump_drift, "jump_drift", [](P& p) { p.jump_drift = S(0); }},
+      {F::jump_drift, "jump_drift", [](P& p) { p.jump_drift = std::numeric_limits<S>::quiet_NaN(); }},
+      {F::jump_evidence, "jump_evidence", [](P& p) { p.jump_evidence = S(-1); }},
+      {F::jump_evidence, "jump_evidence", [](P& p) { p.jump_evidence = std::numeric_limits<S>::infinity(); }},
       {F::startup_s, "startup_s", [](P& p) { p.startup_s = S(-1); }},
       {F::scale_prior_std, "scale_prior_std", [](P& p) { p.scale_prior_std = std::numeric_limits<S>::infinity(); }},
       {F::scale_walk_std, "scale_walk_std", [](P& p) { p.scale_walk_std = S(-1e-3); }},

@@ -88,6 +88,8 @@ enum class FaultEstimatorField : std::uint64_t {
   common_mode_std = 1ull << 33,
   unequal_common_mode_std = 1ull << 34,
   unequal_max_noise_scale = 1ull << 35,
+  jump_drift = 1ull << 36,
+  jump_evidence = 1ull << 37,
 };
 namespace detail {
 template <>
@@ -110,6 +112,12 @@ struct FaultEstimatorParams {
   Scalar fault_walk_std = Scalar(0.02);         ///< random walk of each theta [1/sqrt(s)]
   Scalar fault_jump_std = Scalar(0.1);          ///< std added to each theta on an innovation jump
   Scalar jump_threshold = Scalar(25);           ///< normalised innovation squared (4 rows) of a jump
+  /// Sustained jumps (docs/theory.md §11.20): a jump also when the sum of NIS - jump_drift
+  /// over consecutive samples (Page's CUSUM, kept >= 0) passes jump_evidence, for the smaller
+  /// abrupt faults whose innovations stay high over the filter's settling without one sample
+  /// above jump_threshold.
+  Scalar jump_drift = Scalar(10);
+  Scalar jump_evidence = Scalar(40);
   /// After take-off / reset: nuisances only. Jumps from startup_s + noise_adapt_time_s, once
   /// the rows' noise has been learnt (docs/theory.md §11.19).
   Scalar startup_s = Scalar(0.5);
@@ -177,7 +185,7 @@ struct FaultEstimatorParams {
   /// - finite and > 0: filter_natural_hz, filter_damping (the filter of docs/theory.md §11.2
   ///   needs a positive wn and zeta), thrust_noise_std, torque_noise_std, coupling_std,
   ///   common_mode_std, unequal_common_mode_std (they are the measurement variances the EKF
-  ///   divides by), jump_threshold, max_dt_s.
+  ///   divides by), jump_threshold, jump_drift, jump_evidence, max_dt_s.
   /// - finite and >= 0: motor_time_constant_up_s and _down_s (0: no motor lag),
   ///   fault_prior_std, fault_walk_std, fault_jump_std, scale_prior_std, scale_walk_std,
   ///   bias_prior_std, bias_walk_std (0: that parameter known / not walking), startup_s,
@@ -216,6 +224,8 @@ struct FaultEstimatorParams {
     e |= flag_unless(is_non_negative(fault_walk_std), F::fault_walk_std);
     e |= flag_unless(is_non_negative(fault_jump_std), F::fault_jump_std);
     e |= flag_unless(is_positive(jump_threshold), F::jump_threshold);
+    e |= flag_unless(is_positive(jump_drift), F::jump_drift);
+    e |= flag_unless(is_positive(jump_evidence), F::jump_evidence);
     e |= flag_unless(is_non_negative(startup_s), F::startup_s);
     e |= flag_unless(is_non_negative(scale_prior_std), F::scale_prior_std);
     e |= flag_unless(is_non_negative(scale_walk_std), F::scale_walk_std);
@@ -291,6 +301,8 @@ struct FaultEstimatorParams {
     case F::common_mode_std: return "common_mode_std";
     case F::unequal_common_mode_std: return "unequal_common_mode_std";
     case F::unequal_max_noise_scale: return "unequal_max_noise_scale";
+    case F::jump_drift: return "jump_drift";
+    case F::jump_evidence: return "jump_evidence";
     default: return "none";
   }
 }
@@ -576,6 +588,8 @@ class FaultEstimator {
     report_ = FaultReport<Scalar>{};
     time_carry_ = Scalar(0);
     anchor_count_ = 0;
+    jump_sum_ = Scalar(0);
+    hold_until_s_ = Scalar(-1);
   }
 
   // Rigid body and row references from a validated vehicle and a finite mixer.
@@ -725,8 +739,8 @@ class FaultEstimator {
   }
 
   // Scalar measurement y = h + H^T (p_true - p) + noise with variance r: one EKF row update
-  // over the first n parameters.
-  void row_update(const ParamVec& hrow, Scalar innovation, Scalar r, int n) noexcept {
+  // over the first n parameters (hold: c and b not updated, docs/theory.md §11.20).
+  void row_update(const ParamVec& hrow, Scalar innovation, Scalar r, int n, bool hold) noexcept {
     ParamVec ph = ParamVec::Zero();
     for (int i = 0; i < n; ++i) {
       Scalar acc = Scalar(0);
@@ -737,9 +751,12 @@ class FaultEstimator {
     for (int i = 0; i < n; ++i) s += hrow(i) * ph(i);
     if (!(s > Scalar(0)) || !std::isfinite(s)) return;
     const Scalar inv_s = Scalar(1) / s;
+    const auto held = [hold](int i) noexcept { return hold && i >= kScale && i < kBias + 3; };
     for (int i = 0; i < n; ++i) {
-      p_(i) += ph(i) * inv_s * innovation;
-      for (int j = 0; j < n; ++j) cov_(i, j) -= ph(i) * ph(j) * inv_s;
+      if (!held(i)) p_(i) += ph(i) * inv_s * innovation;
+      for (int j = 0; j < n; ++j) {
+        if (!(held(i) && held(j))) cov_(i, j) -= ph(i) * ph(j) * inv_s;
+      }
     }
   }
 
@@ -747,8 +764,8 @@ class FaultEstimator {
   // h^T theta_alpha = target, an EKF row update with H = (h, 0, ...) and variance
   // std^2 per_sample. h = e_k for the smallest theta_alpha_k (at least one rotor healthy,
   // std common_mode_std), or (1/4, 1/4, 1/4, 1/4) with target 0 while an unequal loss is
-  // isolated (unequal_common_mode_std).
-  QUADFTC_NOINLINE void anchor_common_mode(Scalar per_sample, int n) noexcept {
+  // isolated (unequal_common_mode_std). hold: c and b not updated (§11.20).
+  QUADFTC_NOINLINE void anchor_common_mode(Scalar per_sample, int n, bool hold) noexcept {
     Scalar h[4] = {Scalar(0.25), Scalar(0.25), Scalar(0.25), Scalar(0.25)};
     Scalar std_dev = params_.unequal_common_mode_std;
     Scalar target = Scalar(0);
@@ -768,10 +785,14 @@ class FaultEstimator {
     if (!(s > Scalar(0) && s <= std::numeric_limits<Scalar>::max())) return;
     const Scalar inv_s = Scalar(1) / s;
     const Scalar gain = (target - (h[0] * p_(0) + h[1] * p_(1) + h[2] * p_(2) + h[3] * p_(3))) * inv_s;
-    for (int i = 0; i < n; ++i) p_(i) += ph[i] * gain;
+    const auto held = [hold](int i) noexcept { return hold && i >= kScale && i < kBias + 3; };
+    for (int i = 0; i < n; ++i) {
+      if (!held(i)) p_(i) += ph[i] * gain;
+    }
     for (int j = 0; j < n; ++j) {  // P -= P H H^T P / s on the upper triangle, mirrored
       const Scalar a = ph[j] * inv_s;
-      for (int i = 0; i <= j; ++i) {
+      const int rows = held(j) ? kScale : j + 1;  // the held block of c and b stays
+      for (int i = 0; i < rows; ++i) {
         const Scalar v = cov_(i, j) - a * ph[i];
         cov_(i, j) = v;
         cov_(j, i) = v;
@@ -919,7 +940,17 @@ class FaultEstimator {
     // The jump test reads the innovations against the rows' noise, so it also waits until the
     // noise has been learnt for one averaging time after that window (docs/theory.md §11.19).
     const bool jumps_on = report_.time_s >= params_.startup_s + params_.noise_adapt_time_s;
-    if (jumps_on && nis > params_.jump_threshold) {
+    // Sustained jumps (§11.20): each correction adds its own sample's NIS (as the check
+    // above, not weighted by the interval); a NaN NIS clears the sum.
+    const Scalar evidence = jump_sum_ + (nis - params_.jump_drift);
+    jump_sum_ = jumps_on && evidence > Scalar(0) ? evidence : Scalar(0);
+    if (jumps_on && (nis > params_.jump_threshold || jump_sum_ > params_.jump_evidence)) {
+      jump_sum_ = Scalar(0);
+      // The synchronised filter's output still mixes data from before the jump until it has
+      // settled; what it shows meanwhile is the fault's change, and the slow nuisances (c, b)
+      // would keep what they learnt from it (their walk is slow). They are held for that
+      // long (§11.20).
+      hold_until_s_ = report_.time_s + filter_settling_s();
       // P + J (J: the jump on the fault variances), so g[k] += J H_k.
       const Scalar jump = params_.fault_jump_std * params_.fault_jump_std;
       for (int s = 0; s < 4; ++s) {
@@ -931,26 +962,40 @@ class FaultEstimator {
         g[3][yaw_theta + s] += jump * theta_h[3][s];
       }
     }
+    // While c and b are held (§11.20) the rows update the faults alone, as a Schmidt
+    // ("consider") filter: the gain on c and b is zero, their own covariance block stays, and
+    // the cross-covariance and the faults' block are updated as usual (the Joseph form with
+    // that gain, which keeps P positive semi-definite). Row j then moves the innovation of a
+    // later row k by fh_jk e_j, fh_jk = f_jk less row k's bias entry of g_j / s_j, and the
+    // nuisance entries of g_k are P_(k-1) H_k with fh in place of f. Without a hold fh = f.
+    const bool hold = report_.time_s < hold_until_s_;
     // Sequential scalar updates (rows 0-3), each y = h + H (p_true - p) + noise.
-    Scalar f[4][4];  // f[j][k] = (H_k . g_j) / s_j, j < k (set by row j)
-    Scalar gain[4];  // e_j / s_j
+    Scalar f[4][4];   // f[j][k] = (H_k . g_j) / s_j, j < k (set by row j)
+    Scalar fh[4][4];  // f[j][k] without row k's nuisance entry while holding, else f[j][k]
+    Scalar gain[4];   // e_j / s_j
     Scalar inv_s[4];
     const auto finish_row = [&](auto row_constant) noexcept {
       constexpr int k = decltype(row_constant)::value;
-      for (int j = 0; j < k; ++j) e[k] -= f[j][k] * e[j];
+      for (int j = 0; j < k; ++j) e[k] -= fh[j][k] * e[j];
       if (k > 0) {
-        for (int i = 0; i < n; ++i) {
-          Scalar acc = g[k][i];
-          for (int j = 0; j < k; ++j) acc -= f[j][k] * g[j][i];
-          g[k][i] = acc;
-        }
+        // The fault entries with f, the nuisance entries (kScale..kBias+2) with fh.
+        const auto reduce = [&](int lo, int hi, const Scalar(&c)[4][4]) noexcept {
+          for (int i = lo; i < hi; ++i) {
+            Scalar acc = g[k][i];
+            for (int j = 0; j < k; ++j) acc -= c[j][k] * g[j][i];
+            g[k][i] = acc;
+          }
+        };
+        reduce(0, kScale, f);
+        reduce(kScale, kBias + 3, fh);
+        reduce(kBias + 3, n, f);
       }
       const Scalar s = h_dot<k>(theta_h, extra0, g[k], yaw_theta) + r_update[k];
       if (!(s > Scalar(0) && s <= std::numeric_limits<Scalar>::max())) {  // row skipped: no change from it
         inv_s[k] = Scalar(0);
         gain[k] = Scalar(0);
         for (int i = 0; i < n; ++i) g[k][i] = Scalar(0);
-        for (int next = k + 1; next < 4; ++next) f[k][next] = Scalar(0);
+        for (int next = k + 1; next < 4; ++next) f[k][next] = fh[k][next] = Scalar(0);
         return;
       }
       inv_s[k] = Scalar(1) / s;
@@ -958,22 +1003,34 @@ class FaultEstimator {
       if constexpr (k < 1) f[k][1] = h_dot<1>(theta_h, extra0, g[k], yaw_theta) * inv_s[k];
       if constexpr (k < 2) f[k][2] = h_dot<2>(theta_h, extra0, g[k], yaw_theta) * inv_s[k];
       if constexpr (k < 3) f[k][3] = h_dot<3>(theta_h, extra0, g[k], yaw_theta) * inv_s[k];
+      // Rows 1-3 have their bias b_(next-1) with coefficient 1.
+      const Scalar drop = hold ? inv_s[k] : Scalar(0);
+      for (int next = k + 1; next < 4; ++next) fh[k][next] = f[k][next] - g[k][kBias + next - 1] * drop;
     };
     finish_row(std::integral_constant<int, 0>{});
     finish_row(std::integral_constant<int, 1>{});
     finish_row(std::integral_constant<int, 2>{});
     finish_row(std::integral_constant<int, 3>{});
-    for (int i = 0; i < n; ++i) {
-      p_(i) += g[0][i] * gain[0] + g[1][i] * gain[1] + g[2][i] * gain[2] + g[3][i] * gain[3];
-    }
+    // While holding, c and b and their covariance block are left out (the g are the Schmidt
+    // filter's, so the other blocks come out right).
+    const auto step_p = [&](int lo, int hi) noexcept {
+      for (int i = lo; i < hi; ++i) {
+        p_(i) += g[0][i] * gain[0] + g[1][i] * gain[1] + g[2][i] * gain[2] + g[3][i] * gain[3];
+      }
+    };
+    step_p(0, kScale);
+    if (!hold) step_p(kScale, kBias + 3);
+    step_p(kBias + 3, n);
     // P -= sum_k g_k g_k^T / s_k on the upper triangle, two columns at a time (n is even),
-    // mirrored to the lower.
+    // mirrored to the lower; while holding, the columns of c and b only above their block.
     for (int j = 0; j < n; j += 2) {
+      const bool held_block = hold && j >= kScale && j < kBias + 3;
+      const int rows = held_block ? kScale : j + 1;
       const Scalar a0 = g[0][j] * inv_s[0], a1 = g[1][j] * inv_s[1];
       const Scalar a2 = g[2][j] * inv_s[2], a3 = g[3][j] * inv_s[3];
       const Scalar b0 = g[0][j + 1] * inv_s[0], b1 = g[1][j + 1] * inv_s[1];
       const Scalar b2 = g[2][j + 1] * inv_s[2], b3 = g[3][j + 1] * inv_s[3];
-      for (int i = 0; i <= j; ++i) {
+      for (int i = 0; i < rows; ++i) {
         const Scalar g0 = g[0][i], g1 = g[1][i], g2 = g[2][i], g3 = g[3][i];
         const Scalar u = cov_(i, j) - a0 * g0 - a1 * g1 - a2 * g2 - a3 * g3;
         const Scalar w = cov_(i, j + 1) - b0 * g0 - b1 * g1 - b2 * g2 - b3 * g3;
@@ -982,6 +1039,7 @@ class FaultEstimator {
         cov_(i, j + 1) = w;
         cov_(j + 1, i) = w;
       }
+      if (held_block) continue;
       const Scalar g0 = g[0][j + 1], g1 = g[1][j + 1], g2 = g[2][j + 1], g3 = g[3][j + 1];
       cov_(j + 1, j + 1) -= b0 * g0 + b1 * g1 + b2 * g2 + b3 * g3;
     }
@@ -992,14 +1050,14 @@ class FaultEstimator {
         hrow.setZero();
         hrow(kThetaBeta + s) = Scalar(1);
         hrow(s) = Scalar(-1);
-        row_update(hrow, -(p_(kThetaBeta + s) - p_(s)), rc, n);
+        row_update(hrow, -(p_(kThetaBeta + s) - p_(s)), rc, n, hold);
       }
     }
     // The anchor is a slow prior (docs/theory.md §11.12): every kAnchorEvery-th correction,
     // with the information of the corrections since.
     if (++anchor_count_ >= kAnchorEvery) {
       anchor_count_ = 0;
-      anchor_common_mode(per_sample / Scalar(kAnchorEvery), n);
+      anchor_common_mode(per_sample / Scalar(kAnchorEvery), n, hold);
     }
     project(n);
   }
@@ -1065,6 +1123,16 @@ class FaultEstimator {
     // No symmetrisation needed: P enters symmetric (every update above writes both
     // triangles), and entries (i, j) and (j, i) are scaled by the same factors in the same
     // order, so they stay equal.
+  }
+
+  // Settling time of the synchronised low-pass (docs/theory.md §11.20): four times the time
+  // constant of its slower pole, 1 / (zeta wn) underdamped, 1 / (wn (zeta - sqrt(zeta^2 - 1)))
+  // otherwise (60 ms at the default 15 Hz, zeta = 0.707). Cold: read at a jump.
+  [[nodiscard]] QUADFTC_NOINLINE Scalar filter_settling_s() const noexcept {
+    const Scalar wn = Scalar(2) * Constants<Scalar>::pi() * params_.filter_natural_hz;
+    const Scalar z = params_.filter_damping;
+    const Scalar slow = z < Scalar(1) ? z * wn : wn * (z - std::sqrt(z * z - Scalar(1)));
+    return Scalar(4) / slow;
   }
 
   // Prior variance of parameter i (layout above; i < parameter_count()): the largest its
@@ -1253,7 +1321,9 @@ class FaultEstimator {
     std::uint8_t loss = 0u;
     for (int s = 0; s < 4; ++s) {
       const auto bit = static_cast<std::uint8_t>(1u << static_cast<unsigned>(s));
-      const Scalar th = report_.theta(s);
+      // The larger part: a drag loss is a fault too (the isolation gives drag only to rotors
+      // with a thrust part, docs/theory.md §11.7, §11.20).
+      const Scalar th = detail::max_of(report_.theta(s), report_.theta_drag(s));
       const bool confident = report_.confidence(s) >= min_confidence;
       if (report_.confidence_drag(s) < min_confidence || !confident) low = static_cast<std::uint8_t>(low | bit);
       const Scalar above = (th >= detect_at && confident) ? above_s_(s) + dt_s : Scalar(0);
@@ -1267,7 +1337,7 @@ class FaultEstimator {
       } else if (was && below >= persist) {
         detected = static_cast<std::uint8_t>(detected & ~bit);
       }
-      bool lost = th >= loss_at;
+      bool lost = report_.theta(s) >= loss_at;
       if (measured != nullptr && (sampled & bit) != 0u) {
         const Scalar modelled = speed_model_(s);
         lost = lost || (modelled > Scalar(0) && std::abs((*measured)(s)) < params_.loss_speed_fraction * modelled);
@@ -1302,6 +1372,8 @@ class FaultEstimator {
   FaultReport<Scalar> report_;
   Scalar cached_dt_ = Scalar(-1);
   Scalar last_nis_ = Scalar(0);
+  Scalar jump_sum_ = Scalar(0);         // CUSUM of the NIS above jump_drift (§11.20)
+  Scalar hold_until_s_ = Scalar(-1);    // report time until which c and b are held (§11.20)
   Scalar time_carry_ = Scalar(0);  // rounding the time sum owes (report_.time_s)
   static constexpr int kAnchorEvery = 8;  // corrections per common-mode anchor update
   int anchor_count_ = 0;                  // corrections since the last one
