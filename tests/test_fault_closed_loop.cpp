@@ -890,6 +890,15 @@ IntermittentOutcome fly_intermittent(int rotor, S a, unsigned seed, S duration_s
               static_cast<double>(o.worst_off), static_cast<double>(o.healthy));
   return o;
 }
+// Finite, every switch seen, both phases within 0.03 of the truth 0.5 s after each switch,
+// the healthy rotors within 0.03 throughout.
+void expect_followed(const IntermittentOutcome& o, int switches) {
+  EXPECT_TRUE(o.finite);
+  EXPECT_EQ(o.switches, switches);
+  EXPECT_LE(o.worst_on, S(0.03));
+  EXPECT_LE(o.worst_off, S(0.03));
+  EXPECT_LE(o.healthy, S(0.03));
+}
 }  // namespace
 
 // docs/theory.md §11.14: an intermittent fault (rotor 1 at alpha = beta = 0.8, 0.5 s on /
@@ -898,12 +907,7 @@ IntermittentOutcome fly_intermittent(int rotor, S a, unsigned seed, S duration_s
 // <= 0.03. With the mean-zero anchor of §11.12 each switch pushed every estimate up along the
 // c-theta ridge: 0.5 s after a heal the estimate was up to 0.053.
 TEST(FaultClosedLoop, IntermittentFaultIsFollowedBothWays) {
-  const IntermittentOutcome o = fly_intermittent(0, S(0.8), 1u, S(9));
-  EXPECT_TRUE(o.finite);
-  EXPECT_EQ(o.switches, 12);
-  EXPECT_LE(o.worst_on, S(0.03));
-  EXPECT_LE(o.worst_off, S(0.03));
-  EXPECT_LE(o.healthy, S(0.03));
+  expect_followed(fly_intermittent(0, S(0.8), 1u, S(9)), 12);
 }
 
 // docs/theory.md §11.20: a 10 % intermittent loss of rotor 3 (seed 1, 10 s). No single
@@ -913,10 +917,5 @@ TEST(FaultClosedLoop, IntermittentFaultIsFollowedBothWays) {
 // and 0.5 s after a switch the error reached 0.050 in both phases. The sustained-jump test
 // and the nuisance hold keep both phases within 0.03 at every switch (0.005 measured).
 TEST(FaultClosedLoop, SmallIntermittentFaultDoesNotRatchetTheNuisances) {
-  const IntermittentOutcome o = fly_intermittent(2, S(0.9), 1u, S(10));
-  EXPECT_TRUE(o.finite);
-  EXPECT_EQ(o.switches, 14);
-  EXPECT_LE(o.worst_on, S(0.03));
-  EXPECT_LE(o.worst_off, S(0.03));
-  EXPECT_LE(o.healthy, S(0.03));
+  expect_followed(fly_intermittent(2, S(0.9), 1u, S(10)), 14);
 }
