@@ -2,9 +2,10 @@
 // derivative of a filtered sinusoid, the filtered regressor against a numerically integrated
 // rigid body (sim::RigidBody) with known faults, recovery of the faults and nuisances from an
 // open-loop excitation, detection timing and hysteresis, the independent model's confidence,
-// complete loss from telemetry, no heap use, bad input, and bad configuration: every field of
-// FaultEstimatorParams made invalid alone is named by validate() and refused by the estimator
-// and by an AdaptiveFtc carrying it (docs/design.md §10).
+// complete loss from telemetry, sustained jumps and the nuisance hold after them, no heap use,
+// bad input, and bad configuration: every field of FaultEstimatorParams made invalid alone is
+// named by validate() and refused by the estimator and by an AdaptiveFtc carrying it
+// (docs/design.md §10).
 
 #include "quadftc/fault_estimator.hpp"
 
@@ -452,9 +453,6 @@ TYPED_TEST(FaultEstimatorTest, TelemetryFlagsCompleteLoss) {
   EXPECT_TRUE(est.report().yaw_limited);
 }
 
-// FaultReport::time_s (and detect_time_s with it) over a long flight: a plain float sum of
-// 4 ms steps is 0.052 s off after 180 s (0.31 s at 1 ms); the estimator's compensated sum
-// stays within float's resolution at 180 s.
 // Sustained jumps and the nuisance hold (docs/theory.md §11.20). The single-sample jump test
 // is switched off (jump_threshold 1e6), so only the CUSUM of the NIS above jump_drift can
 // raise the faults' variance: a 10 % loss of rotor 1 must do so within 50 ms of onset, and
@@ -542,6 +540,9 @@ TYPED_TEST(FaultEstimatorTest, SustainedInnovationsJumpAndHoldTheNuisances) {
   }
 }
 
+// FaultReport::time_s (and detect_time_s with it) over a long flight: a plain float sum of
+// 4 ms steps is 0.052 s off after 180 s (0.31 s at 1 ms); the estimator's compensated sum
+// stays within float's resolution at 180 s.
 TYPED_TEST(FaultEstimatorTest, ClockKeepsTimeOverLongFlights) {
   using S = TypeParam;
   FaultEstimator<S> est(this->vehicle, this->M, FaultEstimatorParams<S>{});
