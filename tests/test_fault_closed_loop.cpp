@@ -128,6 +128,10 @@ TEST(FaultClosedLoop, StepFaultOnEachRotor) {
     EXPECT_EQ(c.false_detections, 0);
     EXPECT_LE(c.max_healthy, S(0.03));
     EXPECT_LT(c.law_within_s, g.law_within_s);
+    // The jump opens the estimator's settling window, in which the composite law takes the
+    // report's estimate (docs/theory.md §11.21): within 0.03 one sample after the report at
+    // most (without the window: 0.08 s after onset, about 0.05 s after the report).
+    EXPECT_LE(c.law_within_s, c.within_s + S(0.0011));
   }
 }
 

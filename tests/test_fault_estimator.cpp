@@ -480,6 +480,7 @@ TYPED_TEST(FaultEstimatorTest, SustainedInnovationsJumpAndHoldTheNuisances) {
     S prev_conf = S(0);
     S held_for = S(0), moved_after = S(0), theta_moved = S(0);
     bool early_jump = false;
+    int window_wrong = 0;
     // During the hold P is a Schmidt filter's: positive semi-definite, and the block of c and b
     // changes by their random walk alone (diagonal + walk^2 dt, off-diagonal unchanged).
     typename FaultEstimator<S>::ParamMat prev_cov = est.covariance();
@@ -516,6 +517,11 @@ TYPED_TEST(FaultEstimatorTest, SustainedInnovationsJumpAndHoldTheNuisances) {
         if (since < settle - S(1e-4)) theta_moved = std::max(theta_moved, std::abs(est.parameters()(0) - theta_at_jump));
         if (since > settle + S(1e-4) && !same && moved_after == S(0)) moved_after = since;
       }
+      // settling_after_jump() is that window: from the jump for the filter's settling time.
+      const S since = jump_t >= S(0) ? r.time_s - jump_t : S(-1);
+      if (std::abs(since - settle) > S(1e-4) && est.settling_after_jump() != (since >= S(0) && since < settle)) {
+        ++window_wrong;
+      }
       prev_conf = conf;
     });
     std::printf("cusum %s: jump %.3f s after onset; c, b held for %.4f s (settling %.4f s), moving again %.4f s "
@@ -525,6 +531,7 @@ TYPED_TEST(FaultEstimatorTest, SustainedInnovationsJumpAndHoldTheNuisances) {
                 static_cast<double>(settle), static_cast<double>(moved_after), static_cast<double>(theta_moved),
                 static_cast<double>(worst_eigen), static_cast<double>(worst_block));
     EXPECT_FALSE(early_jump);
+    EXPECT_EQ(window_wrong, 0);
     if (!cusum) {
       EXPECT_LT(jump_t, S(0));
       continue;

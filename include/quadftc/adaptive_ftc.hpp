@@ -299,8 +299,9 @@ class AdaptiveFtc {
   /// when one sits on theta_max (not on the healthy lower bound, where estimates rest in
   /// normal flight), bad_dt when dt was rejected (nothing updated).
   /// In attitude mode z1 = 0, so the thrust row does not drive theta_rho_hat.
-  /// Composite, while the estimator's report flags unequal_loss: no gradient step; the
-  /// estimates are the report's theta and theta_drag clamped into Theta (docs/theory.md §11.15),
+  /// Composite, while the estimator's report flags unequal_loss (docs/theory.md §11.15) or the
+  /// estimator settles after a parameter jump (FaultEstimator::settling_after_jump(), §11.21):
+  /// no gradient step; the estimates are the report's theta and theta_drag clamped into Theta,
   /// and the status is estimate_on_bound when one sits on theta_max, else ok.
   /// @note Eqs. (29)-(34); docs/design.md §6, §7.2.
   /// @tparam AllocationT any type with `omega_sq` (Vec4), `saturated` (bit s: rotor s) and
@@ -310,7 +311,10 @@ class AdaptiveFtc {
     if (status_ != Status::ok) return Status::bad_params;  // invalid configuration: nothing adapts
     if (!(dt_s > Scalar(0) && dt_s <= max_dt_s_)) return Status::bad_dt;  // NaN fails too
     if constexpr (kEstimator) {
-      if (composite() && estimator_.ready() && estimator_.report().unequal_loss) return adopt_isolated_report();
+      if (composite() && estimator_.ready() &&
+          (estimator_.report().unequal_loss || estimator_.settling_after_jump())) {
+        return adopt_report();
+      }
     }
     if (composite()) return adapt_general(out, allocation, dt_s);
     return adapt_gradient(out, allocation, dt_s);
@@ -471,10 +475,11 @@ class AdaptiveFtc {
   }
 
 
-  /// Composite, while the report isolates an unequal loss: B_hat from the report's theta and
-  /// theta_drag (clamped into Theta), which the coupled model cannot represent; the
-  /// estimates continue from there when the isolation ends (docs/theory.md §11.15).
-  QUADFTC_NOINLINE Status adopt_isolated_report() noexcept {
+  /// Composite, while the report isolates an unequal loss (which the coupled model cannot
+  /// represent, docs/theory.md §11.15) or the estimator settles after a jump (a reset of the
+  /// estimates to the estimator's, §11.21): B_hat from the report's theta and theta_drag
+  /// (clamped into Theta); the gradient law continues from there afterwards.
+  QUADFTC_NOINLINE Status adopt_report() noexcept {
     const FaultReport<Scalar>& r = estimator_.report();
     theta_rho_hat_ = r.theta.cwiseMax(theta_min_).cwiseMin(theta_max_);
     theta_kappa_hat_ = r.theta_drag.cwiseMax(theta_min_).cwiseMin(theta_max_);

@@ -508,6 +508,9 @@ class FaultEstimator {
   [[nodiscard]] const Vec& noise_variance() const noexcept { return noise_var_; }
   /// Normalised innovation squared of the last accepted sample (4 rows, prior covariance).
   [[nodiscard]] Scalar innovation_squared() const noexcept { return last_nis_; }
+  /// True while the filter settles after a parameter jump (docs/theory.md §11.20): the
+  /// estimate is moving to the new fault, and c and b are held.
+  [[nodiscard]] bool settling_after_jump() const noexcept { return report_.time_s < hold_until_s_; }
 
   /// Filtered measured wrench rows (-m f_z, J omega_dot + omega x J omega) [N, N m].
   [[nodiscard]] Vec measured_wrench() const noexcept {
