@@ -290,10 +290,13 @@ struct SplitOutcome {
   // error and the largest thrust part on a healthy rotor; rms true tilt over [onset, end] [deg].
   S law_thrust_error = 0, law_max_healthy = 0, rms_tilt_deg = 0;
   int unequal_drops = 0;  // falling edges of FaultReport::unequal_loss from onset + 0.5 s
+  // Steps from onset + 0.5 s with a faulted rotor's drag part more than 0.05 off and its
+  // FaultReport::low_confidence bit clear, and steps with that bit set.
+  int drag_misses = 0, drag_low_steps = 0;
 };
 
 // Step fault (alpha, beta) at onset_s, 3 s more of flight, altitude hold, composite law.
-SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta, S onset_s = S(3)) {
+SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta, S onset_s = S(3), unsigned seed = 1u) {
   sim::Scenario<S> sc = sim::make_scenario<S>(sim::ScenarioId::exp1, onset_s, onset_s + S(3));
   sc.faults.rotor[0] = sim::RotorFault<S>{};
   for (int s = 0; s < 4; ++s) {
@@ -301,7 +304,7 @@ SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta, S onset_s = S(3
       sc.faults.rotor[static_cast<std::size_t>(s)] = sim::step_fault<S>(onset_s, alpha_beta[0](s), alpha_beta[1](s));
     }
   }
-  sim::SimConfig<S> cfg = sim::default_config<S>(sc, 1u);
+  sim::SimConfig<S> cfg = sim::default_config<S>(sc, seed);
   cfg.altitude_loop = true;
   sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop(cfg,
                                                    sim::make_adaptive<S>(false, true, quadftc::AdaptationMethod::composite));
@@ -342,7 +345,11 @@ SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta, S onset_s = S(3
       }
       if (faulted) {
         o.worst_thrust_error = std::max(o.worst_thrust_error, std::abs(f.theta(s) - (S(1) - alpha_beta[0](s))));
-        o.worst_drag_error = std::max(o.worst_drag_error, std::abs(f.theta_drag(s) - (S(1) - alpha_beta[1](s))));
+        const S drag_error = std::abs(f.theta_drag(s) - (S(1) - alpha_beta[1](s)));
+        o.worst_drag_error = std::max(o.worst_drag_error, drag_error);
+        const bool low = (f.low_confidence & bit) != 0u;
+        o.drag_low_steps += low ? 1 : 0;
+        o.drag_misses += drag_error > S(0.05) && !low ? 1 : 0;
       } else {
         o.max_healthy = std::max({o.max_healthy, f.theta(s), f.theta_drag(s)});
       }
@@ -358,11 +365,11 @@ SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta, S onset_s = S(3
 }
 
 // fly_split with one rotor at (alpha, beta), the others healthy.
-SplitOutcome fly_split_on(int rotor, S alpha, S beta) {
+SplitOutcome fly_split_on(int rotor, S alpha, S beta, unsigned seed = 1u) {
   std::array<Vec4<S>, 2> fault{Vec4<S>::Ones(), Vec4<S>::Ones()};
   fault[0](rotor) = alpha;
   fault[1](rotor) = beta;
-  return fly_split(fault);
+  return fly_split(fault, S(3), seed);
 }
 
 // docs/theory.md §11.20: a loss mostly of drag (alpha = 0.92, beta = 0.8: thrust part 0.08,
@@ -440,6 +447,44 @@ TEST(FaultClosedLoop, SmallSplitIsolationDoesNotChatter) {
       EXPECT_TRUE(o.worst_drag_error <= S(0.05) || o.drag_low_confidence);
       EXPECT_LE(o.worst_thrust_error, S(0.03));
       EXPECT_LE(o.max_healthy, S(0.03));
+    }
+  }
+}
+
+// docs/theory.md §11.22: a split of 0.075 (the grid's smallest) moves the coupled fit's
+// healthy entries by about 0.019, at the unequal sign's threshold, so the Occam test often
+// keeps the coupled report, whose drag part is the thrust part: 0.06-0.08 off. Where the
+// isolation's drag part differs from the report's by more than unequal_threshold, the report
+// flags it low confidence. Over 4 rotors x 6 seeds, each step from onset + 0.5 s, against the
+// plant's truth: the share of steps with a faulted rotor's drag part more than 0.05 off and
+// not flagged (0.18 for both splits without the flag, 0.027 and 0.004 with it), and the share
+// of steps an equal loss of the same size is flagged (0.12: the price, docs/theory.md §11.22).
+TEST(FaultClosedLoop, DragPartTheDataCannotPlaceIsLowConfidence) {
+  const auto share = [](int count, int runs) { return static_cast<S>(count) / static_cast<S>(runs * 2501); };
+  for (const auto& ab : {std::pair<S, S>{S(0.925), S(0.85)}, std::pair<S, S>{S(0.85), S(0.925)},
+                         std::pair<S, S>{S(0.85), S(0.85)}}) {
+    int misses = 0, flagged = 0, runs = 0;
+    S worst_thrust = 0, max_healthy = 0;
+    for (int rotor = 0; rotor < 4; ++rotor) {
+      for (unsigned seed = 1u; seed <= 6u; ++seed) {
+        const SplitOutcome o = fly_split_on(rotor, ab.first, ab.second, seed);
+        misses += o.drag_misses;
+        flagged += o.drag_low_steps;
+        ++runs;
+        worst_thrust = std::max(worst_thrust, o.worst_thrust_error);
+        max_healthy = std::max(max_healthy, o.max_healthy);
+      }
+    }
+    std::printf("alpha %.3f beta %.3f: drag part off and not flagged on %.4f of the steps, flagged on %.4f; thrust "
+                "error %.4f, max healthy %.4f\n",
+                ab.first, ab.second, share(misses, runs), share(flagged, runs), worst_thrust, max_healthy);
+    EXPECT_LE(worst_thrust, S(0.03));
+    EXPECT_LE(max_healthy, S(0.03));
+    if (ab.first != ab.second) {
+      EXPECT_LE(share(misses, runs), S(0.05));
+    } else {
+      EXPECT_EQ(misses, 0);
+      EXPECT_LE(share(flagged, runs), S(0.25));
     }
   }
 }

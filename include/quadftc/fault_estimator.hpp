@@ -1183,7 +1183,9 @@ class FaultEstimator {
     } else if (highest < params_.release_threshold) {
       unequal_ = false;
     }
-    report_.unequal_loss = unequal_ && isolate();
+    // With a fault in the fit the isolation is tried as well: it stands only with the unequal
+    // sign, but where it disagrees with the report's drag part, that part is flagged (§11.22).
+    report_.unequal_loss = (unequal_ || highest >= params_.release_threshold) && isolate();
     if (!unequal_) {
       isolated_ = false;
       noisy_ = false;
@@ -1195,7 +1197,8 @@ class FaultEstimator {
   // differs from the fit only along the directions the roll and pitch rows do not see,
   // theta_a = p + N x with N = diag(1/W_f) [M^-1 e_0, M^-1 e_3]; the thrust row's change goes
   // to c, the yaw row's to the drag parts, rotor by rotor from the largest thrust part.
-  // Returns false (report unchanged) when the geometry gives no such point.
+  // Returns false when the geometry gives no such point or the Occam test refuses it; the
+  // report keeps the fit then, with the drag parts the isolation contradicts at confidence 0.
   QUADFTC_COLD bool isolate() noexcept {
     const bool stood = isolated_;
     isolated_ = false;
@@ -1223,8 +1226,7 @@ class FaultEstimator {
     const Vec pa = p_.template head<4>();
     // Occam: the isolation stands only when it explains the data with fewer faulted rotors
     // (>= release_threshold) than the coupled model's own nearest point with theta >= 0 (the
-    // fit shifted along n0 alone, the yaw row kept), and with at least one. So a coupled
-    // point with at most one faulted rotor ends it here, before the QP.
+    // fit shifted along n0 alone, the yaw row kept), and with at least one.
     const Scalar release = params_.release_threshold;
     const auto faults_above = [](const Vec& t, Scalar threshold) noexcept {
       int count = 0;
@@ -1249,16 +1251,11 @@ class FaultEstimator {
     // with at least one faulted rotor needs fewer.
     const int coupled_faults =
         lo <= hi ? faults_above(pa + clamp(-n0.dot(pa) / g00, lo, hi) * n0, coupled_threshold) : 5;
-    if (coupled_faults <= 1) return false;
     // The nearest thrust part with theta >= 0 along the two unseen directions.
     Vec best;
     if (!detail::nearest_non_negative(pa, n0, n1, best)) return false;
     const Vec theta_a = best.cwiseMax(Scalar(0)).cwiseMin(params_.theta_max);
     const int isolated_faults = faults(theta_a);
-    if (isolated_faults == 0 || isolated_faults >= coupled_faults) return false;
-    isolated_ = true;
-    // Thrust row: c keeps the fit's collective thrust.
-    report_.thrust_scale = thrust_scale_for(theta_a);
     // Yaw row: the drag parts keep the fit's yaw torque, the difference placed on the faulted
     // rotors (thrust part >= release_threshold) from the largest thrust part, each within
     // Theta; what they cannot carry stays unexplained (a drag fault comes with a thrust one).
@@ -1279,8 +1276,22 @@ class FaultEstimator {
       rest -= yaw_w(s) * delta;
       if (delta != Scalar(0)) changed = static_cast<std::uint8_t>(changed | (1u << static_cast<unsigned>(s)));
     }
-    report_.theta = theta_a;
-    report_.theta_drag = theta_b;
+    const bool stands = unequal_ && coupled_faults >= 2 && isolated_faults >= 1 && isolated_faults < coupled_faults;
+    if (stands) {
+      isolated_ = true;
+      report_.thrust_scale = thrust_scale_for(theta_a);  // the thrust row: c keeps the collective thrust
+      report_.theta = theta_a;
+      report_.theta_drag = theta_b;
+    } else {
+      // Refused, the report keeps the fit; but where the isolation's drag part differs from
+      // the report's by more than unequal_threshold, the data does not tell the two apart:
+      // that drag part is not identified either (docs/theory.md §11.22).
+      changed = 0u;
+      for (int s = 0; s < 4; ++s) {
+        if (std::abs(theta_b(s) - report_.theta_drag(s)) > params_.unequal_threshold)
+          changed = static_cast<std::uint8_t>(changed | (1u << static_cast<unsigned>(s)));
+      }
+    }
     // The yaw row cannot tell apart rotors that spin the same way: the drag part of every
     // rotor sharing the yaw sign of a changed one is unidentified (confidence 0).
     for (int k = 0; k < 4; ++k) {
@@ -1289,7 +1300,7 @@ class FaultEstimator {
         if (yaw_w(s) * yaw_w(k) > Scalar(0)) report_.confidence_drag(s) = Scalar(0);
       }
     }
-    return true;
+    return stands;
   }
 
   // docs/theory.md §11.10: the squared speeds for the regressor, the measured ones above
