@@ -47,7 +47,7 @@ EOF
 }
 trap summary EXIT
 
-stage() { printf '\n==== %s ====\n' "$*"; }
+stage() { printf '\n==== %s (%d s into the run) ====\n' "$*" "$SECONDS"; }
 
 groups=(core plot)
 [[ $quick == 1 ]] || groups+=(m7 check)
