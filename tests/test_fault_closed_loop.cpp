@@ -36,6 +36,8 @@ struct Outcome {
   S thrust_scale = 1;
   Vec4<S> speed_ratio = Vec4<S>::Ones();  // FaultReport::speed_ratio at the end
   S lag_scale = 1;                        // FaultReport::motor_lag_scale at the end
+  int delay_steps = -1;                   // FaultReport::telemetry_delay_steps at the end
+  S delay_since_s = std::numeric_limits<S>::infinity();  // from when it held that value
   bool finite = true;
 };
 
@@ -48,6 +50,8 @@ struct Extras {
   S blend_time_s = S(0);  // > 0: FaultEstimatorParams::speed_deficit_time_s (docs/theory.md §11.10)
   sim::TelemetryParams<S> telemetry_model{};  // SimConfig::telemetry (ideal by default)
   int correction_interval = 1;  // FaultEstimatorParams::correction_interval (docs/theory.md §11.11)
+  int told_delay = -1;          // >= 0: the telemetry delay the estimator is told (-1: the plant's)
+  bool identify_delay = true;   // FaultEstimatorParams::identify_telemetry_delay (docs/theory.md §11.23)
 };
 
 Outcome fly(int rotor, S alpha, S mass_factor, quadftc::AdaptationMethod method, S duration_s = S(7),
@@ -70,7 +74,9 @@ Outcome fly(int rotor, S alpha, S mass_factor, quadftc::AdaptationMethod method,
   quadftc::AdaptiveOptions<S> ao;
   ao.method = method;
   if (extras.blend_time_s > S(0)) ao.estimator.speed_deficit_time_s = extras.blend_time_s;
-  ao.estimator.telemetry_delay_steps = extras.telemetry_model.delay_steps;  // the delay the firmware knows
+  ao.estimator.telemetry_delay_steps =
+      extras.told_delay >= 0 ? extras.told_delay : extras.telemetry_model.delay_steps;  // the delay the firmware knows
+  ao.estimator.identify_telemetry_delay = extras.identify_delay;
   ao.estimator.correction_interval = extras.correction_interval;
   ao.saturation = method == quadftc::AdaptationMethod::gradient ? quadftc::SaturationPolicy::freeze_saturated
                                                                  : quadftc::SaturationPolicy::prediction_only;
@@ -97,6 +103,10 @@ Outcome fly(int rotor, S alpha, S mass_factor, quadftc::AdaptationMethod method,
       }
     }
     prev = f.detected;
+    if (static_cast<int>(f.telemetry_delay_steps) != o.delay_steps) {
+      o.delay_steps = static_cast<int>(f.telemetry_delay_steps);
+      o.delay_since_s = t;
+    }
     if (faulted && t >= S(5)) {
       const bool in = std::abs(f.theta(rotor) - truth) <= S(0.03);
       if (in && !(o.within_s < S(1e9))) o.within_s = t - S(5);
@@ -818,6 +828,48 @@ TEST(FaultClosedLoop, DshotTelemetryWithDelayAndLossesKeepsTheFaultAndTheLag) {
   EXPECT_LE(l.max_healthy, S(0.05));
   EXPECT_GT(l.lag_scale, S(2));
   EXPECT_LT(l.lag_scale, S(4));
+}
+
+// docs/theory.md §11.23: the estimator told a wrong delay (the plant's + 2, modulo 5) finds
+// the plant's from the replies within two averaging times (2 s) of the start and keeps it:
+// with DShot replies, 5 % of them lost, and a motor fault at 0.8 (the motor fault named as
+// with the delay told), and with exact replies and plant motors slower than the model (50 ms
+// against 12.5 / 25 ms), where the lag is found as with the delay told (2-4). Without the
+// identification the wrong delay stays, and the lag factor is wrong (measured 5.7-5.9).
+TEST(FaultClosedLoop, TelemetryDelayIsIdentifiedFromTheReplies) {
+  const auto composite = quadftc::AdaptationMethod::composite;
+  for (int delay = 0; delay <= 4; ++delay) {
+    sim::TelemetryParams<S> real;
+    real.dshot = true;
+    real.delay_steps = delay;
+    real.drop_probability = S(0.05);
+    Extras motor{S(0), true, true};
+    motor.site = sim::FaultSite::motor;
+    motor.telemetry_model = real;
+    motor.told_delay = (delay + 2) % 5;
+    Extras lag{S(0.05), true, true};
+    lag.telemetry_model = real;
+    lag.telemetry_model.dshot = false;
+    lag.told_delay = motor.told_delay;
+    Extras lag_untold = lag;
+    lag_untold.identify_delay = false;
+    const Outcome m = fly(0, S(0.8), S(1), composite, S(8), motor);
+    const Outcome l = fly(0, S(0.8), S(1), composite, S(9), lag);
+    const Outcome u = fly(0, S(0.8), S(1), composite, S(9), lag_untold);
+    std::printf("delay %d, told %d: DShot motor fault: delay %d from %.3f s, within 0.03 after %.3f s, detect %.3f s, "
+                "max healthy %.4f, lag factor %.3f; exact replies, 50 ms motors: delay %d from %.3f s, lag factor "
+                "%.2f (%.2f without the identification)\n",
+                delay, motor.told_delay, m.delay_steps, m.delay_since_s, m.within_s, m.detect_s, m.max_healthy,
+                m.lag_scale, l.delay_steps, l.delay_since_s, l.lag_scale, u.lag_scale);
+    EXPECT_EQ(m.delay_steps, delay);
+    EXPECT_LE(m.delay_since_s, S(2));
+    expect_motor_fault_named(m);
+    EXPECT_EQ(l.delay_steps, delay);
+    EXPECT_LE(l.delay_since_s, S(2));
+    EXPECT_GT(l.lag_scale, S(2));
+    EXPECT_LT(l.lag_scale, S(4));
+    EXPECT_EQ(u.delay_steps, motor.told_delay);
+  }
 }
 
 // docs/theory.md §11.8: no fault, the campaign's altitude hold, 6 s, with the IMU noise of the

@@ -172,6 +172,9 @@ struct FaultEstimatorParams {
   /// model and the command are compared with the replies that many steps late (docs/theory.md
   /// §11.10, "Telemetry as it arrives").
   int telemetry_delay_steps = 0;
+  /// With measured speeds: identify the delay from the replies themselves, starting from
+  /// telemetry_delay_steps, within [0, 4] (docs/theory.md §11.23; FaultReport::telemetry_delay_steps).
+  bool identify_telemetry_delay = true;
   /// Update steps per EKF correction, 1-16 (docs/theory.md §11.11). The filters, the speed
   /// model, the telemetry blend and the detection run every step; the correction runs every
   /// correction_interval-th step on the interval's mean filtered signals, with the random walk
@@ -328,6 +331,9 @@ struct FaultReport {
   /// With ESC telemetry: rotors whose reply did not arrive in the last update (a negative,
   /// non-finite or above 1e6 measured speed, detail::sampled_rotors()); the model stood in.
   std::uint8_t telemetry_missing = 0u;
+  /// With ESC telemetry: the replies' delay in use [update steps], the configured one or, with
+  /// FaultEstimatorParams::identify_telemetry_delay, the identified one.
+  std::uint8_t telemetry_delay_steps = 0u;
   std::uint8_t detected = 0u;                       ///< threshold + hysteresis + persistence
   std::uint8_t complete_loss = 0u;                  ///< theta at the top of Theta or speed ~ 0
   std::uint8_t low_confidence = 0u;                 ///< drag part (or theta) below min_confidence
@@ -433,6 +439,7 @@ class FaultEstimator {
     } else {
       set_model(vehicle);
       blend_.delay_steps = params.telemetry_delay_steps;
+      blend_.identify_delay = params.identify_telemetry_delay;
     }
     // Thrust and yaw columns of M^-1: the directions of theta the roll and pitch rows do not
     // see (docs/theory.md §11.7). A singular mixer leaves them zero: no isolation.
@@ -573,6 +580,9 @@ class FaultEstimator {
     speed_model_.setZero();
     command_prev_.setZero();
     blend_.reset();
+    // The configured delay again (an identified one is relearnt); in range even when refused.
+    const int delay = params_.telemetry_delay_steps;
+    blend_.delay_steps = delay < 0 ? 0 : (delay > detail::SpeedBlend<Scalar>::kMaxDelaySteps ? 0 : delay);
     if (lag_scale_used_ != Scalar(1)) cached_dt_ = Scalar(-1);
     lag_scale_used_ = Scalar(1);
     started_ = false;
@@ -589,6 +599,7 @@ class FaultEstimator {
     noise_floor_.template tail<3>().setConstant(params_.torque_noise_std * params_.torque_noise_std);
     noise_var_ = noise_floor_;
     report_ = FaultReport<Scalar>{};
+    report_.telemetry_delay_steps = static_cast<std::uint8_t>(blend_.delay_steps);
     time_carry_ = Scalar(0);
     anchor_count_ = 0;
     jump_sum_ = Scalar(0);
@@ -1315,6 +1326,7 @@ class FaultEstimator {
                           dt_s);
     }
     report_.motor_lag_scale = blend_.lag_scale;
+    report_.telemetry_delay_steps = static_cast<std::uint8_t>(blend_.delay_steps);
     if (std::abs(blend_.lag_scale - lag_scale_used_) > Scalar(0.01) * lag_scale_used_) {
       lag_scale_used_ = blend_.lag_scale;
       cached_dt_ = Scalar(-1);  // the model's gains at the new time constants

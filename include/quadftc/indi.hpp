@@ -140,6 +140,8 @@ class IndiAttitude {
     motor_tau_s_ = gains.motor_time_constant_s;
     speed_deficit_time_s_ = gains.speed_deficit_time_s;
     blend_.delay_steps = gains.telemetry_delay_steps;
+    blend_.identify_delay = gains.identify_telemetry_delay;
+    configured_delay_steps_ = gains.telemetry_delay_steps;
     rotor_inertia_kgm2_ = gains.rotor_inertia_kgm2;
     speed_unit_rad_s_ = gains.speed_unit_rad_s;
     rate_rho_ = adaptation.rate_rho;
@@ -331,6 +333,7 @@ class IndiAttitude {
     law_.reset();
     estimator_.reset();
     blend_.reset();
+    blend_.delay_steps = configured_delay_steps_;  // an identified delay is relearnt
     if (lag_scale_used_ != Scalar(1)) gain_dt_s_ = Scalar(-1);  // gains back at the configured lag
     lag_scale_used_ = Scalar(1);
     has_measured_ = false;
@@ -493,6 +496,7 @@ class IndiAttitude {
   Vec4S measured_w_ = Vec4S::Zero();  // telemetry for the next filter step
   Vec4S held_command_ = Vec4S::Zero();  // speeds commanded by the last adapt()
   detail::SpeedBlend<Scalar> blend_{};  // docs/theory.md §11.10
+  int configured_delay_steps_ = 0;       // IndiGains::telemetry_delay_steps
   Vec4S theta_rho_ = Vec4S::Zero();
   Vec4S theta_kappa_ = Vec4S::Zero();
   Vec4S theta_rho_set_;

@@ -408,6 +408,9 @@ struct IndiGains {
   /// With measured speeds: control steps between a rotor's speed and the reply that carries
   /// it (bidirectional DShot: 1), 0-4 (docs/theory.md §11.10, "Telemetry as it arrives").
   int telemetry_delay_steps = 0;
+  /// With measured speeds: identify the delay from the replies, starting from
+  /// telemetry_delay_steps, within [0, 4] (docs/theory.md §11.23).
+  bool identify_telemetry_delay = true;
 
   /// bandwidth, damping, speed unit finite and > 0; filter cut-off in [0.01, 1e4] Hz, its
   /// damping in [0.1, 10]; motor time constant in [1e-4, 10] s; J_r in [0, 1] kg m^2;

@@ -303,7 +303,7 @@ Record run_case(const Case& c, const std::string& series_path) {
   const auto* row = quadftc::cli::find_controller<S>(c.controller);
   quadftc::cli::ControllerSettings settings;
   settings.altitude = c.altitude;
-  settings.computer.telemetry_delay_steps = c.telemetry.enabled ? c.telemetry.params.delay_steps : 0;
+  settings.computer.telemetry_delay_steps = quadftc::cli::told_delay_steps(c.telemetry);
   settings.computer.correction_interval = c.estimator_interval;
   auto law = row->make(settings);
   return std::visit([&](const auto& l) { return fly<S>(c, l, row->estimates, series_path); }, law);
@@ -585,6 +585,7 @@ int run(int argc, char** argv) {
   j["aided_attitude"] = aided;
   j["esc_telemetry"] = telemetry.enabled;
   j["telemetry"] = quadftc::cli::telemetry_json(quadftc::cli::telemetry_params<double>(telemetry));
+  j["telemetry_delay_told_steps"] = quadftc::cli::told_delay_steps(telemetry);
   j["fault_site"] = fault_site;
   j["estimator_correction_interval"] = estimator_interval;
   j["controllers"] = controllers;

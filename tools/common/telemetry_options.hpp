@@ -15,6 +15,7 @@ struct TelemetryOptions {
   bool enabled = false;          ///< SimConfig::esc_telemetry
   std::string model = "ideal";   ///< ideal or dshot (TelemetryParams::dshot)
   quadftc::sim::TelemetryParams<double> params{};
+  bool delay_untold = false;     ///< the laws are told no delay (they identify it)
 };
 
 /// Adds --esc-telemetry (help text `what`) and the options that need it.
@@ -31,6 +32,9 @@ inline void add_telemetry_options(CLI::App& app, TelemetryOptions& t, const std:
                  "control periods between a speed and its reading (0-4); the laws are told it")
       ->check(CLI::Range(0, quadftc::sim::kMaxTelemetryDelaySteps))
       ->needs(esc);
+  app.add_flag("--telemetry-delay-untold", t.delay_untold,
+               "tell the laws no delay: they identify it from the replies (docs/theory.md §11.23)")
+      ->needs(esc);
   app.add_option("--telemetry-drop", t.params.drop_probability, "probability that a rotor's reply is lost, per step")
       ->check(CLI::Range(0.0, 1.0))
       ->needs(esc);
@@ -45,6 +49,12 @@ template <typename S>
   p.delay_steps = t.params.delay_steps;
   p.drop_probability = static_cast<S>(t.params.drop_probability);
   return p;
+}
+
+/// The delay the laws are told (FlightComputer::telemetry_delay_steps): 0 without telemetry
+/// or with --telemetry-delay-untold.
+[[nodiscard]] inline int told_delay_steps(const TelemetryOptions& t) {
+  return t.enabled && !t.delay_untold ? t.params.delay_steps : 0;
 }
 
 /// metrics.json / campaign.json "telemetry".

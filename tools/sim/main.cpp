@@ -333,6 +333,7 @@ int run(const Options& o, const Resolved<S>& rv, Controller controller) {
   js["aided_attitude"] = cfg.aided_attitude;
   js["esc_telemetry"] = cfg.esc_telemetry;
   js["telemetry"] = quadftc::cli::telemetry_json(cfg.telemetry);
+  js["telemetry_delay_told_steps"] = rv.settings.computer.telemetry_delay_steps;
   js["fault_site"] = cfg.fault_site == sim::FaultSite::motor ? "motor" : "rotor";
   js["estimator_correction_interval"] = rv.settings.computer.correction_interval;
   js["fault_rotor"] = o.fault_rotor;
@@ -381,6 +382,7 @@ int run(const Options& o, const Resolved<S>& rv, Controller controller) {
     f["confidence_drag"] = vec4(fr.confidence_drag);
     f["speed_ratio"] = vec4(fr.speed_ratio);
     f["motor_lag_scale"] = num(static_cast<double>(fr.motor_lag_scale));
+    f["telemetry_delay_steps"] = static_cast<int>(fr.telemetry_delay_steps);
     f["detected"] = bits4(fr.detected);
     f["detect_time_s"] = times4(fr.detect_time_s);
     f["complete_loss"] = bits4(fr.complete_loss);
@@ -620,7 +622,7 @@ int dispatch(const Options& o) {
   if (o.fault_site == "motor") rv.cfg.fault_site = sim::FaultSite::motor;
   rv.settings.paper_preset = rv.preset == "paper";
   rv.settings.altitude = rv.altitude;
-  rv.settings.computer.telemetry_delay_steps = rv.cfg.esc_telemetry ? rv.cfg.telemetry.delay_steps : 0;
+  rv.settings.computer.telemetry_delay_steps = rv.cfg.esc_telemetry ? quadftc::cli::told_delay_steps(o.telemetry) : 0;
   rv.settings.computer.correction_interval = o.estimator_interval;
   if (o.sigma_rho >= 0.0) rv.settings.sigma_rho = o.sigma_rho;
   if (o.sigma_kappa >= 0.0) rv.settings.sigma_kappa = o.sigma_kappa;

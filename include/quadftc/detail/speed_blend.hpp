@@ -84,6 +84,12 @@ struct SpeedBlend {
   /// A sample counts when its speed is this many of the telemetry's resolution steps (the
   /// smallest relative change seen) away from its target.
   static constexpr double kLagResolutionSteps = 4.0;
+  /// Delay identification (identify_delay_step()): the candidates 0..kMaxDelaySteps, the
+  /// averaging time of their correlations [s], and how many times the best onset must exceed
+  /// every other candidate's before it is taken.
+  static constexpr int kDelayCandidates = kMaxDelaySteps + 1;
+  static constexpr double kDelayAverage_s = 1.0;
+  static constexpr double kDelayMargin = 3.0;
 
   Vec4<Scalar> deficit = Vec4<Scalar>::Zero();        ///< d: low-passed W_model - W_meas
   Vec4<Scalar> model_lowpass = Vec4<Scalar>::Zero();  ///< low-passed W_model (for ratio())
@@ -105,6 +111,14 @@ struct SpeedBlend {
   Vec4<Scalar> window_ratio = Vec4<Scalar>::Ones();  ///< the speed ratios at the window's start
   Scalar resolution = Scalar(1);  ///< smallest non-zero relative change of a measured speed seen
   Scalar lag_scale = Scalar(1);  ///< identified / modelled motor time constants
+  /// Identify delay_steps from the replies (set by the owner; identify_delay_step()).
+  bool identify_delay = false;
+  /// The held command's change at each of the last kDelayCandidates steps ([0]: this one).
+  std::array<Vec4<Scalar>, static_cast<std::size_t>(kDelayCandidates)> command_change{};
+  /// Averaged sum over the rotors of (measured speed's change) x command_change[k].
+  std::array<Scalar, static_cast<std::size_t>(kDelayCandidates)> delay_correlation{};
+  Vec4<Scalar> previous_held = Vec4<Scalar>::Zero();  ///< held_now of the last identify_lag()
+  Scalar delay_time_s = Scalar(0);  ///< time the correlations have averaged
   bool started = false;
   bool lag_started = false;
 
@@ -122,8 +136,62 @@ struct SpeedBlend {
     window_ratio.setOnes();
     resolution = Scalar(1);
     lag_scale = Scalar(1);
+    for (auto& c : command_change) c.setZero();
+    delay_correlation.fill(Scalar(0));
+    previous_held.setZero();
+    delay_time_s = Scalar(0);
     started = false;
     lag_started = false;
+  }
+
+  /// One sample of the delay identification (docs/theory.md §11.23), before identify_lag()
+  /// uses previous_speed. A reply k steps late carries the speed that the command held k
+  /// steps ago moved first, so a measured speed's change correlates with that command's
+  /// change and, the loop's commands changing mostly with the sensor noise, little with the
+  /// later ones: over the candidates k the correlation r_k rises at k = delay and decays
+  /// slowly (the motor's lag) after it. The onset j_k = r_k - r_(k-1) (r_(-1) = 0) is largest
+  /// at the delay; once the correlations have averaged kDelayAverage_s and the largest onset
+  /// is positive and kDelayMargin times every other one, delay_steps is set to it, and the
+  /// lag identification restarts.
+  void identify_delay_step(const Vec4<Scalar>& measured, std::uint8_t sampled, const Vec4<Scalar>& held_now,
+                           Scalar h) noexcept {
+    for (int k = kDelayCandidates - 1; k > 0; --k) {
+      command_change[static_cast<std::size_t>(k)] = command_change[static_cast<std::size_t>(k - 1)];
+    }
+    command_change[0] = lag_started ? Vec4<Scalar>(held_now - previous_held) : Vec4<Scalar>::Zero();
+    previous_held = held_now;
+    if (!lag_started || !(h > Scalar(0))) return;
+    const std::uint8_t both = static_cast<std::uint8_t>(sampled & previous_sampled);
+    delay_time_s += h;
+    const Scalar a = delay_time_s < Scalar(kDelayAverage_s) ? h / delay_time_s : h / Scalar(kDelayAverage_s);
+    Scalar best_onset = Scalar(0), other = Scalar(0), below = Scalar(0);
+    int best = -1;
+    for (int k = 0; k < kDelayCandidates; ++k) {
+      Scalar r = Scalar(0);
+      for (int s = 0; s < 4; ++s) {
+        if (((both >> s) & 1u) != 0u) r += (measured(s) - previous_speed(s)) * command_change[static_cast<std::size_t>(k)](s);
+      }
+      Scalar& c = delay_correlation[static_cast<std::size_t>(k)];
+      if (std::abs(r) < Scalar(1e30)) c += a * (r - c);  // a non-finite sample does not count
+      const Scalar onset = c - below;
+      below = c;
+      if (best < 0 || onset > best_onset) {
+        other = best < 0 ? other : (best_onset > other ? best_onset : other);
+        best_onset = onset;
+        best = k;
+      } else if (onset > other) {
+        other = onset;
+      }
+    }
+    if (delay_time_s >= Scalar(kDelayAverage_s) && best_onset > Scalar(0) &&
+        best_onset > Scalar(kDelayMargin) * (other > Scalar(0) ? other : Scalar(0)) && best != delay_steps) {
+      delay_steps = best;
+      // What the lag identification learnt against the other delay is dropped.
+      lag_q = Scalar(1);
+      lag_scale = Scalar(1);
+      window_y = window_x = window_rr = window_n = window_s = Scalar(0);
+      residual_var = Scalar(-1);
+    }
   }
 
   /// One sample of the lag identification (docs/theory.md §11.10). measured: the speeds now;
@@ -149,6 +217,7 @@ struct SpeedBlend {
   /// a rotor counts when it has one now and had one the step before.
   void identify_lag(const Vec4<Scalar>& measured, std::uint8_t sampled, const Vec4<Scalar>& held_now,
                     const Vec4<Scalar>& speed_ratio, Scalar gain_up, Scalar gain_down, Scalar h) noexcept {
+    if (identify_delay) identify_delay_step(measured, sampled, held_now, h);
     const Vec4<Scalar> held = held_history.push(held_now, delay_steps);  // the command of the replies' interval
     if (lag_started && gain_up > Scalar(0) && gain_up < Scalar(1) && gain_down > Scalar(0) && gain_down < Scalar(1)) {
       for (int s = 0; s < 4; ++s) {
