@@ -14,6 +14,7 @@
 
 #include "quadftc/adaptive_ftc.hpp"
 #include "quadftc/allocation.hpp"
+#include "quadftc/indi.hpp"
 #include "quadftc/sim/rigid_body.hpp"
 #include "quadftc/sim/closed_loop.hpp"
 #include "quadftc/sim/controllers.hpp"
@@ -869,6 +870,73 @@ TEST(FaultClosedLoop, TelemetryDelayIsIdentifiedFromTheReplies) {
     EXPECT_GT(l.lag_scale, S(2));
     EXPECT_LT(l.lag_scale, S(4));
     EXPECT_EQ(u.delay_steps, motor.told_delay);
+  }
+}
+
+// docs/theory.md §11.23 for INDI, which keeps its own speed model (IndiAttitude's SpeedBlend):
+// told a wrong delay (the plant's + 2, modulo 5), it finds the plant's from the replies within
+// two averaging times (2 s) of the start and keeps it, and then identifies the lag of plant
+// motors slower than its model (50 ms against 20 ms: a factor of 2.5). Exact replies, 5 % lost,
+// hover with the altitude hold, 8 s. Without the identification the told delay stays and the
+// lag comes out wrong (measured 4.4-5.3).
+struct IndiDelayOutcome {
+  int delay_steps = -1;
+  S delay_since_s = std::numeric_limits<S>::infinity();
+  S lag_scale = 0;
+  bool finite = false;
+};
+
+IndiDelayOutcome fly_indi_delay(int plant_delay, int told_delay, bool identify) {
+  sim::Scenario<S> sc = sim::make_scenario<S>(sim::ScenarioId::exp1, S(5), S(8));
+  sc.faults.rotor[0] = sim::RotorFault<S>{};
+  sim::SimConfig<S> cfg = sim::default_config<S>(sc, 3u);
+  cfg.altitude_loop = true;
+  cfg.mismatch.motor_time_constant_up_s = S(0.05);
+  cfg.mismatch.motor_time_constant_down_s = S(0.05);
+  cfg.esc_telemetry = true;
+  cfg.telemetry.delay_steps = plant_delay;
+  cfg.telemetry.drop_probability = S(0.05);
+  const quadftc::VehicleParams<S> v = quadftc::presets::paper_testbed<S>();
+  quadftc::IndiGains<S> g = quadftc::presets::tuned_indi<S>();
+  g.telemetry_delay_steps = told_delay;
+  g.identify_telemetry_delay = identify;
+  const quadftc::IndiAttitude<S> indi(v, g, quadftc::plus_mixer<S>(v), sim::law_options<S>(true),
+                                      quadftc::presets::tuned_gains<S>(), quadftc::presets::tuned_indi_adaptation<S>());
+  sim::ClosedLoop<S, quadftc::IndiAttitude<S>> loop(cfg, indi);
+  IndiDelayOutcome o;
+  const long n = loop.step_count();
+  for (long k = 0; k < n; ++k) {
+    const sim::StepRecord<S> r = loop.step();
+    if (loop.controller().telemetry_delay_steps() != o.delay_steps) {
+      o.delay_steps = loop.controller().telemetry_delay_steps();
+      o.delay_since_s = r.t_s;
+    }
+  }
+  o.lag_scale = loop.controller().motor_lag_scale();
+  o.finite = !loop.ever_non_finite();
+  return o;
+}
+
+TEST(FaultClosedLoop, IndiIdentifiesTheTelemetryDelayFromTheReplies) {
+  for (int delay = 0; delay <= 4; ++delay) {
+    const int told = (delay + 2) % 5;
+    const IndiDelayOutcome i = fly_indi_delay(delay, told, true);
+    const IndiDelayOutcome u = fly_indi_delay(delay, told, false);
+    const IndiDelayOutcome t = fly_indi_delay(delay, delay, true);
+    std::printf("INDI, delay %d, told %d: delay %d from %.3f s, lag factor %.2f; not identified: delay %d, lag factor "
+                "%.2f; told the plant's: delay %d, lag factor %.2f\n",
+                delay, told, i.delay_steps, i.delay_since_s, i.lag_scale, u.delay_steps, u.lag_scale, t.delay_steps,
+                t.lag_scale);
+    EXPECT_TRUE(i.finite && u.finite && t.finite);
+    EXPECT_EQ(i.delay_steps, delay);
+    EXPECT_LE(i.delay_since_s, S(2));
+    EXPECT_EQ(t.delay_steps, delay);
+    EXPECT_EQ(u.delay_steps, told);
+    // The plant's lag is 2.5 times the model's: found within 10 % with the delay told and
+    // with the delay identified (measured 2.44-2.46); against the wrong delay it is not.
+    EXPECT_NEAR(t.lag_scale, S(2.5), S(0.25));
+    EXPECT_NEAR(i.lag_scale, S(2.5), S(0.25));
+    EXPECT_GT(std::abs(u.lag_scale - S(2.5)), S(0.5));
   }
 }
 

@@ -367,6 +367,12 @@ class IndiAttitude {
   /// Squared rotor speeds of the actuator model (driven by the applied command).
   [[nodiscard]] Vec4S actuator_omega_sq() const noexcept { return speed_.cwiseAbs2(); }
   [[nodiscard]] const BacksteppingLaw<Scalar>& law() const noexcept { return law_; }
+  /// Steps between a rotor's speed and its reply that the speed model uses:
+  /// IndiGains::telemetry_delay_steps until the replies show another (docs/theory.md §11.23).
+  [[nodiscard]] int telemetry_delay_steps() const noexcept { return blend_.delay_steps; }
+  /// Factor on IndiGains::motor_time_constant_s the motor model uses: 1 until the replies
+  /// identify the motors' lag (docs/theory.md §11.10).
+  [[nodiscard]] Scalar motor_lag_scale() const noexcept { return lag_scale_used_; }
   /// Longest accepted step [s].
   [[nodiscard]] static constexpr Scalar max_dt_s() noexcept { return Scalar(0.1); }
   /// Bound on |omega| per axis fed to the filter and the outer loop [rad/s].
