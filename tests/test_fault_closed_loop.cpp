@@ -304,10 +304,13 @@ struct SplitOutcome {
   // Steps from onset + 0.5 s with a faulted rotor's drag part more than 0.05 off and its
   // FaultReport::low_confidence bit clear, and steps with that bit set.
   int drag_misses = 0, drag_low_steps = 0;
+  S max_healthy_all = 0;  // max_healthy over the whole run, the onset's transient included
 };
 
-// Step fault (alpha, beta) at onset_s, 3 s more of flight, altitude hold, composite law.
-SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta, S onset_s = S(3), unsigned seed = 1u) {
+// Step fault (alpha, beta) at onset_s, 3 s more of flight, altitude hold, composite law;
+// `site` and `telemetry` as SimConfig::fault_site and ::esc_telemetry (ideal replies).
+SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta, S onset_s = S(3), unsigned seed = 1u,
+                       sim::FaultSite site = sim::FaultSite::rotor, bool telemetry = false) {
   sim::Scenario<S> sc = sim::make_scenario<S>(sim::ScenarioId::exp1, onset_s, onset_s + S(3));
   sc.faults.rotor[0] = sim::RotorFault<S>{};
   for (int s = 0; s < 4; ++s) {
@@ -317,6 +320,8 @@ SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta, S onset_s = S(3
   }
   sim::SimConfig<S> cfg = sim::default_config<S>(sc, seed);
   cfg.altitude_loop = true;
+  cfg.fault_site = site;
+  cfg.esc_telemetry = telemetry;
   sim::ClosedLoop<S, quadftc::AdaptiveFtc<S>> loop(cfg,
                                                    sim::make_adaptive<S>(false, true, quadftc::AdaptationMethod::composite));
   SplitOutcome o;
@@ -347,6 +352,7 @@ SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta, S onset_s = S(3
       const bool rising = (f.detected & bit) && !(prev & bit);
       if (rising && (!faulted || t < onset_s)) ++o.false_detections;
       if (rising && faulted && t >= onset_s) o.detect_s = std::min(o.detect_s, t - onset_s);
+      if (!faulted) o.max_healthy_all = std::max({o.max_healthy_all, f.theta(s), f.theta_drag(s)});
       if (t < onset_s + S(0.5)) continue;
       const S law = loop.controller().theta_rho_hat()(s);
       if (faulted) {
@@ -376,11 +382,12 @@ SplitOutcome fly_split(const std::array<Vec4<S>, 2>& alpha_beta, S onset_s = S(3
 }
 
 // fly_split with one rotor at (alpha, beta), the others healthy.
-SplitOutcome fly_split_on(int rotor, S alpha, S beta, unsigned seed = 1u) {
+SplitOutcome fly_split_on(int rotor, S alpha, S beta, unsigned seed = 1u, sim::FaultSite site = sim::FaultSite::rotor,
+                          bool telemetry = false) {
   std::array<Vec4<S>, 2> fault{Vec4<S>::Ones(), Vec4<S>::Ones()};
   fault[0](rotor) = alpha;
   fault[1](rotor) = beta;
-  return fly_split(fault, S(3), seed);
+  return fly_split(fault, S(3), seed, site, telemetry);
 }
 
 // docs/theory.md §11.20: a loss mostly of drag (alpha = 0.92, beta = 0.8: thrust part 0.08,
@@ -416,6 +423,33 @@ TEST(FaultClosedLoop, UnequalLossIsIsolatedToTheFaultedRotor) {
       EXPECT_LE(o.worst_thrust_error, S(0.03));
       EXPECT_TRUE(o.worst_drag_error <= S(0.05) || o.drag_low_confidence);
       EXPECT_LE(o.max_healthy, S(0.03));
+      EXPECT_EQ(o.false_detections, 0);
+    }
+  }
+}
+
+// docs/theory.md §11.24: a motor fault with the drag lost unequally (the motor at alpha, the
+// rotor's drag per squared command at beta), flown with ideal telemetry. At the onset the
+// measured speeds explain the thrust row before the speed model's deficit follows, so the fit
+// sees mostly the yaw row's loss, which the yaw row alone cannot place: the coupled fit put
+// it on the rotor spinning the same way until the thrust part grew (0.036-0.075 in these 16
+// runs). The motor's shortfall below the speed floor shows it first and places it
+// (0.006-0.025). Over the whole run,
+// the onset included: every healthy rotor's thrust and drag parts <= 0.03; from onset + 0.5 s
+// the faulted rotor's thrust part within 0.03 and its drag part within 0.05 or flagged.
+TEST(FaultClosedLoop, MotorFaultWithUnequalDragIsPlacedByTheSpeeds) {
+  for (int rotor = 0; rotor < 4; ++rotor) {
+    for (const auto& ab : {std::pair<S, S>{S(0.75), S(0.5)}, std::pair<S, S>{S(0.5), S(0.75)},
+                           std::pair<S, S>{S(0.85), S(0.7)}, std::pair<S, S>{S(0.6), S(0.8)}}) {
+      const SplitOutcome o = fly_split_on(rotor, ab.first, ab.second, 1u, sim::FaultSite::motor, true);
+      std::printf("motor %d alpha %.2f beta %.2f, telemetry: max healthy %.4f (from onset + 0.5 s %.4f), thrust error "
+                  "%.4f, drag error %.4f (low confidence %d), detected %.3f s, false %d\n",
+                  rotor + 1, ab.first, ab.second, o.max_healthy_all, o.max_healthy, o.worst_thrust_error,
+                  o.worst_drag_error, o.drag_low_confidence, o.detect_s, o.false_detections);
+      EXPECT_LE(o.max_healthy_all, S(0.03));
+      EXPECT_LE(o.worst_thrust_error, S(0.03));
+      EXPECT_TRUE(o.worst_drag_error <= S(0.05) || o.drag_low_confidence);
+      EXPECT_LE(o.detect_s, S(0.1));
       EXPECT_EQ(o.false_detections, 0);
     }
   }

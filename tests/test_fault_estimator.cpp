@@ -12,6 +12,7 @@
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <complex>
 #include <cstdio>
@@ -451,6 +452,69 @@ TYPED_TEST(FaultEstimatorTest, TelemetryFlagsCompleteLoss) {
   (void)est.update_measured(Vec3<S>::Zero(), f, w, speed, S(1e-3), Status::thrust_reduced | Status::yaw_reduced);
   EXPECT_TRUE(est.report().authority_exceeded);
   EXPECT_TRUE(est.report().yaw_limited);
+}
+
+// docs/theory.md §11.24: the speed floor is a bound. Four plant motors, each a first-order
+// lag at the ends and inside of the admitted range (the model's time constants times 1/8 to 8,
+// up and down apart), follow one random command sequence (level jumps and 1 % jitter); no
+// reply of theirs falls below the floor, whatever their lag. A motor that reaches only
+// sqrt(0.9) of its command falls short by 0.1 once the floor has caught up.
+TYPED_TEST(FaultEstimatorTest, SpeedFloorBoundsEveryAdmittedLag) {
+  using S = TypeParam;
+  FaultEstimator<S> est(this->vehicle, this->M);
+  const FaultEstimatorParams<S> p{};
+  const S h = S(1e-3);
+  const S hover = std::sqrt(est.hover_omega_sq());
+  const Vec3<S> f(S(0), S(0), -this->vehicle.gravity_mps2);
+  // Plant time constants (up, down) as factors on the model's.
+  const std::array<std::array<double, 2>, 4> lag{{{8.0, 0.125}, {1.0, 1.0}, {8.0, 8.0}, {0.125, 3.0}}};
+  const auto gain = [h](double tau) { return 1.0 - std::exp(-static_cast<double>(h) / tau); };
+  std::array<double, 4> speed{};
+  std::mt19937 rng(11u);
+  std::uniform_real_distribution<double> level(0.3, 1.5), jitter(-0.01, 0.01), coin(0.0, 1.0);
+  Vec4<double> command = Vec4<double>::Constant(static_cast<double>(hover));
+  for (int s = 0; s < 4; ++s) speed[static_cast<std::size_t>(s)] = command(s);
+  S worst = -1;
+  for (int k = 0; k < 4000; ++k) {
+    Vec4<S> measured;
+    for (int s = 0; s < 4; ++s) measured(s) = static_cast<S>(speed[static_cast<std::size_t>(s)]);
+    const Vec4<S> applied = command.cwiseAbs2().cast<S>();
+    (void)est.update_measured(Vec3<S>::Zero(), f, applied, measured, h);
+    if (k > 0) worst = std::max(worst, est.speed_shortfall().maxCoeff());
+    // The plant moves over the interval under the command just applied.
+    for (int s = 0; s < 4; ++s) {
+      const auto u = static_cast<std::size_t>(s);
+      const double e = command(s) - speed[u];
+      const double tau = e > 0.0 ? lag[u][0] * static_cast<double>(p.motor_time_constant_up_s)
+                                 : lag[u][1] * static_cast<double>(p.motor_time_constant_down_s);
+      speed[u] += gain(tau) * e;
+    }
+    for (int s = 0; s < 4; ++s) {
+      command(s) = coin(rng) < 0.02 ? level(rng) * static_cast<double>(hover) : command(s) * (1.0 + jitter(rng));
+    }
+  }
+  std::printf("largest shortfall of a motor of admitted lag: %.3g\n", static_cast<double>(worst));
+  EXPECT_LE(worst, S(1e-4));
+  // Rotor 2 reaches sqrt(0.9) of a steady command: its shortfall is 0.1, the others' none.
+  command = Vec4<double>::Constant(static_cast<double>(hover));
+  for (int k = 0; k < 2000; ++k) {
+    for (int s = 0; s < 4; ++s) {
+      const auto u = static_cast<std::size_t>(s);
+      const double target = s == 1 ? std::sqrt(0.9) * command(s) : command(s);
+      speed[u] += gain(static_cast<double>(p.motor_time_constant_down_s)) * (target - speed[u]);
+    }
+    Vec4<S> measured;
+    for (int s = 0; s < 4; ++s) measured(s) = static_cast<S>(speed[static_cast<std::size_t>(s)]);
+    (void)est.update_measured(Vec3<S>::Zero(), f, command.cwiseAbs2().cast<S>(), measured, h);
+  }
+  std::printf("motor at sqrt(0.9) of its command: shortfall (%.4f, %.4f, %.4f, %.4f)\n",
+              static_cast<double>(est.speed_shortfall()(0)), static_cast<double>(est.speed_shortfall()(1)),
+              static_cast<double>(est.speed_shortfall()(2)), static_cast<double>(est.speed_shortfall()(3)));
+  EXPECT_NEAR(est.speed_shortfall()(1), S(0.1), S(1e-3));
+  for (int s : {0, 2, 3}) EXPECT_NEAR(est.speed_shortfall()(s), S(0), S(1e-3));
+  // Without telemetry there is none.
+  (void)est.update(Vec3<S>::Zero(), f, command.cwiseAbs2().cast<S>(), h);
+  EXPECT_EQ(est.speed_shortfall(), Vec4<S>::Zero());
 }
 
 // Sustained jumps and the nuisance hold (docs/theory.md §11.20). The single-sample jump test

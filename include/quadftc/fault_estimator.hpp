@@ -497,6 +497,11 @@ class FaultEstimator {
   }
 
   [[nodiscard]] const FaultReport<Scalar>& report() const noexcept { return report_; }
+  /// With telemetry, per rotor: the fraction of its squared speed by which its last reply fell
+  /// below the lowest speed a motor of any admitted lag (motor time constants times [1/8, 8])
+  /// could have; above 0, a motor that cannot follow its command. 0 without telemetry
+  /// (docs/theory.md §11.24).
+  [[nodiscard]] const Vec& speed_shortfall() const noexcept { return shortfall_; }
   /// Raw parameter vector (layout above) and its covariance, for analysis.
   [[nodiscard]] const ParamVec& parameters() const noexcept { return p_; }
   [[nodiscard]] const ParamMat& covariance() const noexcept { return cov_; }
@@ -579,6 +584,8 @@ class FaultEstimator {
     input_prev_.setZero();
     speed_model_.setZero();
     command_prev_.setZero();
+    slow_floor_.setZero();
+    shortfall_.setZero();
     blend_.reset();
     // The configured delay again (an identified one is relearnt); in range even when refused.
     const int delay = params_.telemetry_delay_steps;
@@ -652,6 +659,12 @@ class FaultEstimator {
       gain_down_ = td > Scalar(0) ? Scalar(1) - std::exp(-h / (td * lag_scale_used_)) : Scalar(1);
     }
     gain_deficit_ = Scalar(1) - std::exp(-h / params_.speed_deficit_time_s);
+    // The slowest spin-up and the fastest spin-down the lag identification admits
+    // (docs/theory.md §11.24).
+    constexpr Scalar kSlowest = Scalar(detail::SpeedBlend<Scalar>::kLagScaleMax);
+    constexpr Scalar kFastest = Scalar(detail::SpeedBlend<Scalar>::kLagScaleMin);
+    floor_gain_up_ = tu > Scalar(0) ? Scalar(1) - std::exp(-h / (tu * kSlowest)) : Scalar(1);
+    floor_gain_down_ = td > Scalar(0) ? Scalar(1) - std::exp(-h / (td * kFastest)) : Scalar(1);
   }
 
   Status update_impl(const Vec3<Scalar>& gyro, const Vec3<Scalar>& force, const Vec& applied, const Vec* measured,
@@ -686,7 +699,11 @@ class FaultEstimator {
       }
     }
     Vec w = speed_model_.cwiseAbs2();
-    if (measured != nullptr) w = use_telemetry(*measured, sampled, w, dt_s);
+    if (measured != nullptr) {
+      w = use_telemetry(*measured, sampled, w, dt_s);
+    } else {
+      shortfall_.setZero();  // no replies this step: no shortfall (§11.24)
+    }
     command_prev_ = command;
     ChanVec u;
     u.template segment<3>(kChanGyro) = gyro;
@@ -1244,7 +1261,6 @@ class FaultEstimator {
       for (int s = 0; s < 4; ++s) count += t(s) >= threshold ? 1 : 0;
       return count;
     };
-    const auto faults = [&faults_above, release](const Vec& t) noexcept { return faults_above(t, release); };
     // Hysteresis (docs/theory.md §11.16): once the isolation stands, a rotor of the coupled
     // point counts as faulted down to unequal_threshold, so noise on a small split does not
     // switch the report (and the composite law's B_hat) on and off.
@@ -1266,22 +1282,34 @@ class FaultEstimator {
     Vec best;
     if (!detail::nearest_non_negative(pa, n0, n1, best)) return false;
     const Vec theta_a = best.cwiseMax(Scalar(0)).cwiseMin(params_.theta_max);
-    const int isolated_faults = faults(theta_a);
-    // Yaw row: the drag parts keep the fit's yaw torque, the difference placed on the faulted
-    // rotors (thrust part >= release_threshold) from the largest thrust part, each within
-    // Theta; what they cannot carry stays unexplained (a drag fault comes with a thrust one).
+    // A rotor shows a fault by its thrust part (>= release_threshold) or, with telemetry, by
+    // a motor that falls short of every speed a motor of admitted lag could have (shortfall_
+    // >= unequal_threshold): at a motor fault's onset the measured speeds explain the thrust
+    // row before the speed model's deficit has followed, and the rotor shows in its speed
+    // first (docs/theory.md §11.24). Without telemetry the shortfall is 0.
+    std::uint8_t shows = 0u;
+    int isolated_faults = 0;
+    for (int s = 0; s < 4; ++s) {
+      if (theta_a(s) >= release || shortfall_(s) >= params_.unequal_threshold) {
+        shows = static_cast<std::uint8_t>(shows | (1u << static_cast<unsigned>(s)));
+        ++isolated_faults;
+      }
+    }
+    // Yaw row: the drag parts keep the fit's yaw torque, the difference placed on the rotors
+    // that show a fault, the largest thrust part plus shortfall first, each within Theta; what
+    // they cannot carry stays unexplained (a drag fault comes with a thrust or a speed one).
     const Vec py = independent() ? Vec(p_.template segment<4>(kThetaBeta)) : pa;
     Vec yaw_w;
     for (int s = 0; s < 4; ++s) yaw_w(s) = mixer_(3, s) * wf(s);
     Scalar rest = yaw_w.dot(py - theta_a);
     Vec theta_b = theta_a;
-    Vec order_key = theta_a;
+    Vec order_key = theta_a + shortfall_;
     std::uint8_t changed = 0u;
     for (int k = 0; k < 4; ++k) {
       int s = 0;
       order_key.maxCoeff(&s);
       order_key(s) = -std::numeric_limits<Scalar>::infinity();
-      if (yaw_w(s) == Scalar(0) || theta_a(s) < release) continue;
+      if (yaw_w(s) == Scalar(0) || ((shows >> s) & 1u) == 0u) continue;
       const Scalar delta = clamp(rest / yaw_w(s), -theta_a(s), params_.theta_max - theta_a(s));
       theta_b(s) = theta_a(s) + delta;
       rest -= yaw_w(s) * delta;
@@ -1320,6 +1348,21 @@ class FaultEstimator {
   // out of ITCM, firmware/stm32f722/stm32f722.ld).
   QUADFTC_NOINLINE Vec use_telemetry(const Vec& measured, std::uint8_t sampled, const Vec& w, Scalar dt_s) noexcept {
     Vec blended = blend_.blend(measured.cwiseAbs2(), sampled, w, gain_deficit_);
+    // The shortfall (docs/theory.md §11.24): the fraction of its squared speed by which a
+    // reply falls below the lowest speed a motor of any admitted lag could have. That floor
+    // is the motor model with the slowest admitted spin-up and the fastest admitted
+    // spin-down; a first-order motor whose time constants are in the admitted range never
+    // falls below it, so a lag error gives no shortfall. A lost reply keeps the rotor's last
+    // shortfall (a lost reply is no news); an idle rotor (floor below 1 % of hover) has none.
+    const Scalar idle = Scalar(0.01) * hover_w_;
+    for (int s = 0; s < 4; ++s) {
+      const Scalar e = command_prev_(s) - slow_floor_(s);
+      const Scalar next = slow_floor_(s) + (e > Scalar(0) ? floor_gain_up_ : floor_gain_down_) * e;
+      slow_floor_(s) = started_ ? next : speed_model_(s);
+      if (((sampled >> s) & 1u) == 0u) continue;
+      const Scalar floor_sq = slow_floor_(s) * slow_floor_(s);
+      shortfall_(s) = floor_sq > idle ? (floor_sq - measured(s) * measured(s)) / floor_sq : Scalar(0);
+    }
     report_.speed_ratio = blend_.ratio(Scalar(0.01) * hover_w_);
     if (started_) {
       blend_.identify_lag(measured, sampled, command_prev_, report_.speed_ratio, nominal_gain_up_, nominal_gain_down_,
@@ -1388,6 +1431,10 @@ class FaultEstimator {
   ChanVec input_prev_;
   Vec speed_model_;
   Vec command_prev_;
+  Vec slow_floor_ = Vec::Zero();  // lowest speed of a motor of admitted lag (§11.24)
+  Vec shortfall_ = Vec::Zero();    // the last reply's squared-speed shortfall below it, a fraction
+  Scalar floor_gain_up_ = Scalar(1);  // slow_floor_'s step gains (§11.24)
+  Scalar floor_gain_down_ = Scalar(1);
   Vec above_s_;
   Vec below_s_;
   Scalar closed_since_s_ = Scalar(-1);  // report time the noise gate closed; < 0: open
