@@ -434,9 +434,9 @@ TEST(FaultClosedLoop, UnequalLossIsIsolatedToTheFaultedRotor) {
 // sees mostly the yaw row's loss, which the yaw row alone cannot place: the coupled fit put
 // it on the rotor spinning the same way until the thrust part grew (0.036-0.075 in these 16
 // runs). The motor's shortfall below the speed floor shows it first and places it
-// (0.006-0.025). Over the whole run,
-// the onset included: every healthy rotor's thrust and drag parts <= 0.03; from onset + 0.5 s
-// the faulted rotor's thrust part within 0.03 and its drag part within 0.05 or flagged.
+// (0.006-0.025). Over the whole run, the onset included: every healthy rotor's thrust and drag
+// parts <= 0.03; from onset + 0.5 s the faulted rotor's thrust part within 0.03 and its drag
+// part within 0.05 or flagged.
 TEST(FaultClosedLoop, MotorFaultWithUnequalDragIsPlacedByTheSpeeds) {
   for (int rotor = 0; rotor < 4; ++rotor) {
     for (const auto& ab : {std::pair<S, S>{S(0.75), S(0.5)}, std::pair<S, S>{S(0.5), S(0.75)},
