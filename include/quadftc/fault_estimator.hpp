@@ -1296,14 +1296,14 @@ class FaultEstimator {
       }
     }
     // Yaw row: the drag parts keep the fit's yaw torque, the difference placed on the rotors
-    // that show a fault, the largest thrust part plus shortfall first, each within Theta; what
+    // that show a fault, the largest thrust part plus shortfall (>= 0) first, each within Theta; what
     // they cannot carry stays unexplained (a drag fault comes with a thrust or a speed one).
     const Vec py = independent() ? Vec(p_.template segment<4>(kThetaBeta)) : pa;
     Vec yaw_w;
     for (int s = 0; s < 4; ++s) yaw_w(s) = mixer_(3, s) * wf(s);
     Scalar rest = yaw_w.dot(py - theta_a);
     Vec theta_b = theta_a;
-    Vec order_key = theta_a + shortfall_;
+    Vec order_key = theta_a + shortfall_.cwiseMax(Scalar(0));  // a negative shortfall is no evidence
     std::uint8_t changed = 0u;
     for (int k = 0; k < 4; ++k) {
       int s = 0;
@@ -1363,7 +1363,7 @@ class FaultEstimator {
       const Scalar floor_sq = slow_floor_(s) * slow_floor_(s);
       shortfall_(s) = floor_sq > idle ? (floor_sq - measured(s) * measured(s)) / floor_sq : Scalar(0);
     }
-    report_.speed_ratio = blend_.ratio(Scalar(0.01) * hover_w_);
+    report_.speed_ratio = blend_.ratio(idle);
     if (started_) {
       blend_.identify_lag(measured, sampled, command_prev_, report_.speed_ratio, nominal_gain_up_, nominal_gain_down_,
                           dt_s);
